@@ -1,0 +1,67 @@
+"""The `minigan` command line: one subcommand per module in `minigan.commands`.
+
+Each command module defines `add_arguments(parser)` and `run(args) -> int`. Modules are imported
+only when their command runs, so `minigan --help` is instant. An expected failure (bad argument,
+missing file, malformed data) is printed as one line and exits with status 2, not as a traceback.
+"""
+import argparse
+import importlib
+import sys
+
+# name, module, one-line help
+COMMANDS = (
+    ("demo", "minigan.commands.demo", "prepare the embedded data, train the tiny preset, write samples"),
+    ("prepare", "minigan.commands.prepare", "build a training cache of TSSI pseudo-images"),
+    ("train", "minigan.commands.train", "train the conditional DC-GAN"),
+    ("sample", "minigan.commands.sample", "generate motions of one action from a checkpoint"),
+    ("train-classifier", "minigan.commands.train_classifier", "train the action classifier used as feature network"),
+    ("evaluate", "minigan.commands.evaluate", "FID, recognition accuracy, diversity and multimodality of a run"),
+)
+
+
+class CLIError(Exception):
+    """An error meant for the user: printed as one line, exit status 2."""
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(
+        prog="minigan",
+        description="A NumPy-only conditional DC-GAN for skeletal human motion (TSSI pseudo-images).",
+    )
+    from minigan import __version__
+
+    parser.add_argument("--version", action="version", version=f"minigan {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, module, help_text in COMMANDS:
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.set_defaults(_module=module)
+    return parser, sub
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser, sub = build_parser()
+    # First pass: find the command, then let its module add its own arguments.
+    if not argv or argv[0] not in {name for name, _, _ in COMMANDS}:
+        args = parser.parse_args(argv)  # prints help / errors for unknown commands
+        if args.command is None:
+            parser.print_help()
+            return 0
+    name = argv[0]
+    module_name = dict((n, m) for n, m, _ in COMMANDS)[name]
+    module = importlib.import_module(module_name)
+    module.add_arguments(sub.choices[name])
+    args = parser.parse_args(argv)
+    try:
+        return int(module.run(args) or 0)
+    except (CLIError, FileNotFoundError, ValueError, KeyError) as exc:
+        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"minigan {name}: error: {msg}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"minigan {name}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
