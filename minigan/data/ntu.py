@@ -1,0 +1,379 @@
+"""The NTU RGB+D raw `.skeleton` text files: read, write, pick the main actor, load a directory.
+
+A file is one value group per line: the number of frames; per frame the number of bodies (0 or
+more); per body a body line of 10 values, the number of joints (25) and 25 joint lines of 12
+values. Sample names are `SsssCcccPpppRrrrAaaa` (setup, camera, performer, replication, action);
+action numbers are 1-based here as in the dataset (`A023` is 23).
+
+Errors name the file and the 1-based line number, so a broken file among 56,880 can be found.
+"""
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from minigan.skeleton import NUM_JOINTS
+
+JOINT_FIELDS = (
+    "x", "y", "z", "depthX", "depthY", "colorX", "colorY",
+    "orientationW", "orientationX", "orientationY", "orientationZ", "trackingState",
+)
+_BODY_INT_FIELDS = (
+    "clipped_edges", "hand_left_confidence", "hand_left_state",
+    "hand_right_confidence", "hand_right_state", "is_restricted",
+)
+_SAMPLE_RE = re.compile(r"S(\d{3})C(\d{3})P(\d{3})R(\d{3})A(\d{3})")
+
+# A pinhole model of the Kinect v2 cameras (focal length and principal point, pixels), used only to
+# give written files plausible 2D projections; both cameras are placed at the origin.
+_DEPTH_CAMERA = (365.5, 256.0, 212.0)  # 512 x 424 depth image
+_COLOR_CAMERA = (1081.4, 960.0, 540.0)  # 1920 x 1080 colour image
+
+
+@dataclass(eq=False)
+class Body:
+    """One tracked body in one frame. `joints` is `(25, 12)` float64 in the order of `JOINT_FIELDS`."""
+
+    body_id: int  # 64-bit tracking ID, kept as an exact Python int
+    clipped_edges: int
+    hand_left_confidence: int
+    hand_left_state: int
+    hand_right_confidence: int
+    hand_right_state: int
+    is_restricted: int
+    lean_x: float
+    lean_y: float
+    tracking_state: int
+    joints: np.ndarray  # (25, 12)
+
+    @property
+    def xyz(self):
+        """Camera-space joint positions in metres, `(25, 3)`."""
+        return self.joints[:, :3]
+
+    def __eq__(self, other):
+        if not isinstance(other, Body):
+            return NotImplemented
+        names = ("body_id", *_BODY_INT_FIELDS, "lean_x", "lean_y", "tracking_state")
+        return (all(getattr(self, n) == getattr(other, n) for n in names)
+                and np.array_equal(self.joints, other.joints))
+
+
+@dataclass(eq=False)
+class SkeletonFile:
+    """A whole `.skeleton` file: `frames[t]` is the list of bodies of frame t (possibly empty)."""
+
+    frames: list = field(default_factory=list)
+    path: str = None  # where it was read from, for error messages
+
+    @property
+    def num_frames(self):
+        return len(self.frames)
+
+    def __len__(self):
+        return len(self.frames)
+
+    def __eq__(self, other):
+        if not isinstance(other, SkeletonFile):
+            return NotImplemented
+        return self.frames == other.frames
+
+
+class _Lines:
+    """A cursor over the lines of one file that raises ValueErrors naming the file and line."""
+
+    def __init__(self, path, lines):
+        self.path, self.lines, self.i = path, lines, 0
+
+    def fail(self, lineno, message):
+        raise ValueError(f"{self.path}, line {lineno}: {message}")
+
+    def take(self, count, what):
+        """The next `count` lines, or an error at the line after the last one."""
+        if self.i + count > len(self.lines):
+            self.fail(len(self.lines) + 1, f"unexpected end of file, expected {what}")
+        block = self.lines[self.i:self.i + count]
+        self.i += count
+        return block
+
+    def fields(self, count, what):
+        """The next line split into exactly `count` values."""
+        values = self.take(1, what)[0].split()
+        if len(values) != count:
+            self.fail(self.i, f"expected {what} ({count} value{'s' * (count != 1)}), "
+                              f"got {len(values)}: {self.lines[self.i - 1].strip()[:80]!r}")
+        return values
+
+    def integer(self, text, lineno, what):
+        try:
+            return int(text)
+        except ValueError:
+            self.fail(lineno, f"expected an integer for {what}, got {text!r}")
+
+    def number(self, text, lineno, what):
+        try:
+            return float(text)
+        except ValueError:
+            self.fail(lineno, f"expected a number for {what}, got {text!r}")
+
+
+def _read_body(src, where):
+    values = src.fields(10, f"a body line for {where}")
+    line = src.i
+    ints = [src.integer(values[k], line, name) for k, name in
+            enumerate(("bodyID", "clipedEdges", "handLeftConfidence", "handLeftState",
+                       "handRightConfidence", "handRightState", "isResticted"))]
+    lean_x = src.number(values[7], line, "leanX")
+    lean_y = src.number(values[8], line, "leanY")
+    tracking = src.integer(values[9], line, "trackingState")
+    count = src.integer(src.fields(1, f"the number of joints for {where}")[0], src.i, "the number of joints")
+    if count != NUM_JOINTS:
+        src.fail(src.i, f"expected {NUM_JOINTS} joints for {where}, got {count}")
+    first = src.i + 1
+    rows = [text.split() for text in src.take(NUM_JOINTS, f"{NUM_JOINTS} joint lines for {where}")]
+    for k, row in enumerate(rows):
+        if len(row) != 12:
+            src.fail(first + k, f"expected a joint line of 12 values for {where}, got {len(row)}")
+    try:
+        joints = np.array(rows, dtype=np.float64)  # (25, 12), converted in one call
+    except ValueError:
+        for k, row in enumerate(rows):  # slow path, only to locate the bad value
+            for text in row:
+                src.number(text, first + k, f"a joint value of {where}")
+        raise
+    return Body(ints[0], *ints[1:], lean_x, lean_y, tracking, joints)
+
+
+def read_skeleton_file(path):
+    """Parse a `.skeleton` file into a `SkeletonFile`; ValueError naming the file and line if malformed.
+
+    Accepts files with or without a final newline and with Windows line endings.
+    """
+    path = os.fspath(path)
+    data = Path(path).read_bytes()
+    try:
+        text = data.decode("ascii")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise ValueError(f"{path}, line {line}: not a text .skeleton file (non-ASCII byte)") from None
+    lines = text.replace("\r\n", "\n").split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()  # the final newline
+    src = _Lines(path, lines)
+    num_frames = src.integer(src.fields(1, "the number of frames")[0], 1, "the number of frames")
+    if num_frames < 0:
+        src.fail(1, f"expected a non-negative number of frames, got {num_frames}")
+    frames = []
+    for t in range(num_frames):
+        where = f"frame {t + 1} of {num_frames}"
+        num_bodies = src.integer(src.fields(1, f"the number of bodies of {where}")[0], src.i,
+                                 f"the number of bodies of {where}")
+        if num_bodies < 0:
+            src.fail(src.i, f"expected a non-negative number of bodies for {where}, got {num_bodies}")
+        frames.append([_read_body(src, f"body {b + 1} of {num_bodies} in {where}")
+                       for b in range(num_bodies)])
+    for k in range(src.i, len(lines)):
+        if lines[k].strip():
+            src.fail(k + 1, f"expected the end of the file after {num_frames} frames, "
+                            f"got {lines[k].strip()[:80]!r}")
+    return SkeletonFile(frames, path)
+
+
+def _format_joints(joints):
+    """Joint lines with the shortest round-trip floats and the tracking state as an integer."""
+    lines = []
+    for row in joints.tolist():
+        state = row[11]
+        state = str(int(state)) if float(state).is_integer() else repr(state)
+        lines.append(" ".join(map(repr, row[:11])) + " " + state)
+    return lines
+
+
+def write_skeleton_file(path, skeleton_file):
+    """Write `skeleton_file` in the `.skeleton` text format; reading it back gives the same values."""
+    lines = [str(skeleton_file.num_frames)]
+    for t, bodies in enumerate(skeleton_file.frames):
+        lines.append(str(len(bodies)))
+        for body in bodies:
+            joints = np.asarray(body.joints, dtype=np.float64)
+            if joints.shape != (NUM_JOINTS, 12):
+                raise ValueError(f"write_skeleton_file: frame {t + 1}, body {body.body_id}: "
+                                 f"joints must be (25, 12), got {joints.shape}")
+            ints = [int(getattr(body, n)) for n in _BODY_INT_FIELDS]
+            lines.append(" ".join([str(int(body.body_id)), *map(str, ints), repr(float(body.lean_x)),
+                                   repr(float(body.lean_y)), str(int(body.tracking_state))]))
+            lines.append(str(NUM_JOINTS))
+            lines.extend(_format_joints(joints))
+    with open(path, "w", encoding="ascii", newline="\n") as f:
+        f.write("\n".join(lines) + "\n")
+
+
+def skeleton_file_from_joints(joints_xyz, body_id=72057594037931101, rng=None):
+    """A plausible `SkeletonFile` around given camera-space positions (metres, z > 0).
+
+    `joints_xyz` is `(T, 25, 3)` for one body or `(B, T, 25, 3)` for B bodies present in every
+    frame (`body_id` then a sequence of B IDs). Depth and colour pixels come from a pinhole model of
+    the Kinect v2; orientations are (1, 0, 0, 0), tracking states 2, leanX/leanY small draws of `rng`.
+
+    Shapes:
+        joints_xyz (T, 25, 3) or (B, T, 25, 3) -> T frames of B bodies
+    """
+    rng = np.random.default_rng(0) if rng is None else rng
+    xyz = np.asarray(joints_xyz, dtype=np.float64)
+    if xyz.ndim == 3:
+        xyz, ids = xyz[None], [body_id]  # (1, T, 25, 3)
+    else:
+        ids = [body_id] if np.isscalar(body_id) else list(body_id)
+    if xyz.ndim != 4 or xyz.shape[2:] != (NUM_JOINTS, 3) or len(ids) != xyz.shape[0]:
+        raise ValueError(f"skeleton_file_from_joints: expected (T, 25, 3) or (B, T, 25, 3) with B body "
+                         f"IDs, got shape {np.shape(joints_xyz)} and {len(ids)} ID(s)")
+    if not np.all(xyz[..., 2] > 0):
+        raise ValueError("skeleton_file_from_joints: expected camera-space metres with z > 0 "
+                         "(the subject stands in front of the camera)")
+    num_bodies, num_frames = xyz.shape[:2]
+    x, y, z = xyz[..., 0], xyz[..., 1], xyz[..., 2]  # (B, T, 25) each
+    columns = [x, y, z]
+    for f, cx, cy in (_DEPTH_CAMERA, _COLOR_CAMERA):
+        # Image rows grow downwards, camera y upwards; 4 decimals as in the dataset's files.
+        columns += [np.round(cx + f * x / z, 4), np.round(cy - f * y / z, 4)]
+    ones, zeros = np.ones_like(x), np.zeros_like(x)
+    columns += [ones, zeros, zeros, zeros, 2.0 * ones]
+    joints = np.stack(columns, axis=-1)  # (B, T, 25, 12)
+    lean = np.round(rng.normal(0.0, 0.05, size=(num_bodies, num_frames, 2)), 7)  # (B, T, 2)
+    frames = [[Body(int(ids[b]), 0, 1, 1, 1, 1, 0, float(lean[b, t, 0]), float(lean[b, t, 1]), 2,
+                    joints[b, t].copy()) for b in range(num_bodies)] for t in range(num_frames)]
+    return SkeletonFile(frames)
+
+
+def parse_sample_name(name):
+    """`"S001C002P003R002A013[.skeleton]"` (or a path) -> dict of setup, camera, performer, replication, action."""
+    base = os.path.basename(os.fspath(name))
+    stem = base[:-len(".skeleton")] if base.endswith(".skeleton") else base
+    match = _SAMPLE_RE.fullmatch(stem)
+    if match is None:
+        raise ValueError(f"parse_sample_name: {name!r} is not an NTU sample name "
+                         f"SsssCcccPpppRrrrAaaa, e.g. S001C001P001R001A001")
+    keys = ("setup", "camera", "performer", "replication", "action")
+    return dict(zip(keys, map(int, match.groups())))
+
+
+def main_body_joints(skeleton_file):
+    """Positions of the main actor, `(T, 25, 3)` float32, over the frames where it appears.
+
+    The main actor is the body ID whose joint positions vary most over time: the variance over its
+    frames of each joint's x, y and z, summed over joints and axes. Ties go to the ID seen first.
+    Frames without that body are dropped.
+    """
+    tracks = {}  # body ID -> list of (25, 3), in order of first appearance
+    for bodies in skeleton_file.frames:
+        seen = set()
+        for body in bodies:
+            if body.body_id not in seen:  # an ID twice in one frame: keep the first
+                seen.add(body.body_id)
+                tracks.setdefault(body.body_id, []).append(body.joints[:, :3])
+    if not tracks:
+        raise ValueError(f"{skeleton_file.path or 'skeleton file'}: no body in any of its "
+                         f"{skeleton_file.num_frames} frames")
+    best, best_motion = None, -1.0
+    for body_id, track in tracks.items():
+        motion = float(np.var(np.stack(track), axis=0).sum())  # (T_id, 25, 3) -> scalar
+        if motion > best_motion:
+            best, best_motion = body_id, motion
+    return np.stack(tracks[best]).astype(np.float32)  # (T, 25, 3)
+
+
+def load_sequence(path):
+    """`read_skeleton_file` then `main_body_joints`: the main actor's `(T, 25, 3)` float32 positions."""
+    return main_body_joints(read_skeleton_file(path))
+
+
+def read_missing_list(path):
+    """The sample names in `NTU_RGBD_samples_with_missing_skeletons.txt` (3 header lines, then one name a line)."""
+    names = set()
+    with open(path, encoding="utf-8") as f:
+        for lineno, line in enumerate(f, start=1):
+            name = line.strip()
+            if lineno <= 3 or not name:
+                continue
+            if name.endswith(".skeleton"):
+                name = name[:-len(".skeleton")]
+            if _SAMPLE_RE.fullmatch(name) is None:
+                raise ValueError(f"{path}, line {lineno}: expected a sample name such as "
+                                 f"S001C002P005R002A008, got {name[:80]!r}")
+            names.add(name)
+    return names
+
+
+@dataclass
+class LoadReport:
+    """What `load_directory` did: files read, files skipped with the reason, sequences per action."""
+
+    read: int = 0
+    skipped: list = field(default_factory=list)  # (sample name, reason)
+    per_action: dict = field(default_factory=dict)  # action number -> count
+
+    def __str__(self):
+        lines = [f"read {self.read} file(s), skipped {len(self.skipped)}"]
+        lines += [f"  skipped {name}: {reason}" for name, reason in self.skipped[:20]]
+        if len(self.skipped) > 20:
+            lines.append(f"  ... and {len(self.skipped) - 20} more")
+        if self.per_action:
+            counts = ", ".join(f"A{a:03d}: {n}" for a, n in sorted(self.per_action.items()))
+            lines.append(f"  per action: {counts}")
+        return "\n".join(lines)
+
+
+def load_directory(directory, missing_list=None, strict=False, progress=True, actions=None):
+    """Main-actor sequences of every `*.skeleton` file in `directory`, sorted by name.
+
+    `missing_list` is the path of the dataset's missing-skeletons list or a set of names to skip;
+    `actions` keeps only these 1-based action numbers. A file that fails to parse is skipped and
+    reported, or re-raised when `strict`. Returns `(sequences, actions, names, report)`: a list of
+    `(T, 25, 3)` float32 arrays, an int64 array of action numbers, the sample names, a `LoadReport`.
+    """
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise FileNotFoundError(f"load_directory: {directory} is not a directory")
+    paths = sorted(directory.glob("*.skeleton"), key=lambda p: p.name)
+    if not paths:
+        raise ValueError(f"load_directory: no .skeleton files in {directory}")
+    if missing_list is None:
+        missing = set()
+    elif isinstance(missing_list, (str, os.PathLike)):
+        missing = read_missing_list(missing_list)
+    else:
+        missing = {n[:-len(".skeleton")] if n.endswith(".skeleton") else n for n in missing_list}
+    wanted = None if actions is None else {int(a) for a in actions}
+
+    from tqdm.auto import tqdm
+
+    sequences, labels, names, report = [], [], [], LoadReport()
+    for path in tqdm(paths, desc="reading NTU skeletons", unit="file", disable=not progress):
+        name = path.name[:-len(".skeleton")]
+        try:
+            action = parse_sample_name(name)["action"]
+        except ValueError as exc:
+            if strict:
+                raise
+            report.skipped.append((name, str(exc)))
+            continue
+        if wanted is not None and action not in wanted:
+            continue
+        if name in missing:
+            report.skipped.append((name, "in the list of samples with missing skeletons"))
+            continue
+        try:
+            seq = load_sequence(path)
+        except (ValueError, OSError) as exc:
+            if strict:
+                raise
+            report.skipped.append((name, str(exc)))
+            continue
+        sequences.append(seq)
+        labels.append(action)
+        names.append(name)
+        report.read += 1
+        report.per_action[action] = report.per_action.get(action, 0) + 1
+    return sequences, np.array(labels, dtype=np.int64), names, report

@@ -1,0 +1,126 @@
+"""Build a `PseudoImageDataset` from any source (paper section 3.3).
+
+Every source gives a list of `(T, 25, 3)` sequences in metres and their NTU action numbers; from
+there the steps are shared: classes = the actions present, a seeded stratified train/test split,
+optional centring, a scaler fitted on the training split only, and TSSI encoding of every sample.
+"""
+import time
+
+import numpy as np
+
+from minigan.data import tssi
+from minigan.data.dataset import PseudoImageDataset
+from minigan.skeleton import action_name
+
+CHUNK = 256  # sequences encoded per step: a progress bar that moves, and bounded memory
+
+
+def stratified_split(labels, test_fraction=0.2, rng=None):
+    """`(N,)` bool, True for training samples: each class keeps `round(n_c * test_fraction)` for test.
+
+    A class with at least two samples always keeps one for training and, when `test_fraction > 0`,
+    gives at least one to the test split.
+    """
+    rng = np.random.default_rng(0) if rng is None else rng
+    if not 0.0 <= test_fraction < 1.0:
+        raise ValueError(f"test_fraction must be in [0, 1), got {test_fraction}")
+    labels = np.asarray(labels)
+    is_train = np.ones(len(labels), dtype=bool)
+    for c in np.unique(labels):  # a loop over classes, not samples
+        idx = rng.permutation(np.flatnonzero(labels == c))
+        n_test = int(round(len(idx) * test_fraction))
+        if test_fraction > 0 and len(idx) >= 2:
+            n_test = min(max(n_test, 1), len(idx) - 1)
+        is_train[idx[:n_test]] = False
+    return is_train
+
+
+def prepare_sequences(sequences, actions, source, seed=0, test_fraction=0.2, order="tssi", centre=True,
+                      progress=True, extra_meta=None):
+    """Sequences `(T_i, 25, 3)` with NTU action numbers `(N,)` -> a `PseudoImageDataset` grouped by class."""
+    from tqdm.auto import tqdm
+
+    start = time.perf_counter()
+    tssi.resolve_order(order)  # fail early on a bad order name
+    actions = np.asarray(actions, dtype=np.int64)
+    if len(sequences) == 0:
+        raise ValueError(f"prepare ({source}): no sequences to prepare")
+    if len(sequences) != len(actions):
+        raise ValueError(f"prepare ({source}): {len(sequences)} sequences but {len(actions)} action numbers")
+    present = np.unique(actions)  # (C,) sorted: class index = position in this list
+    labels = np.searchsorted(present, actions).astype(np.int64)  # (N,)
+    is_train = stratified_split(labels, test_fraction, np.random.default_rng(seed))
+
+    # Resample first: every later step then works on one (N, 100, 25, 3) array.
+    seqs = np.empty((len(sequences), tssi.FRAMES, 25, 3), dtype=np.float32)
+    bar = tqdm(total=2 * len(sequences), desc=f"preparing {source}", unit="seq", disable=not progress)
+    for s in range(0, len(sequences), CHUNK):
+        seqs[s:s + CHUNK] = tssi.resample_many(sequences[s:s + CHUNK])
+        bar.update(len(seqs[s:s + CHUNK]))
+    if centre:
+        seqs = tssi.centre(seqs)
+    scaler = tssi.Scaler().fit(seqs[is_train])  # the test split never informs the scaling
+    images = np.empty((len(seqs), 3, tssi.SIZE, tssi.SIZE), dtype=np.float32)
+    for s in range(0, len(seqs), CHUNK):
+        images[s:s + CHUNK] = tssi.encode(seqs[s:s + CHUNK], scaler, order)
+        bar.update(len(seqs[s:s + CHUNK]))
+    bar.close()
+
+    meta = {
+        "source": source, "seed": int(seed), "test_fraction": float(test_fraction),
+        "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "seconds": round(time.perf_counter() - start, 3),
+        **(extra_meta or {}),
+    }
+    ds = PseudoImageDataset(
+        images=images, labels=labels, actions=present, class_names=[action_name(a) for a in present],
+        is_train=is_train, scaler=scaler, order=tssi.order_name(order), centre=bool(centre), meta=meta,
+    ).sorted_by_class()
+    ds.meta["counts"] = ds.counts().tolist()
+    return ds
+
+
+def prepare_synthetic(n_per_class=200, seed=0, test_fraction=0.2, order="tssi", centre=True, progress=True,
+                      actions=None):
+    """The embedded synthetic motions (`minigan.data.synthetic`), `n_per_class` of each action."""
+    from minigan.data import synthetic
+
+    if n_per_class < 1:
+        raise ValueError(f"prepare_synthetic: n_per_class must be at least 1, got {n_per_class}")
+    sequences, acts = synthetic.generate_dataset(n_per_class, actions=actions, seed=seed, progress=progress)
+    return prepare_sequences(sequences, acts, "synthetic", seed, test_fraction, order, centre, progress,
+                             {"n_per_class": int(n_per_class)})
+
+
+def prepare_ntu(directory, missing_list=None, seed=0, test_fraction=0.2, order="tssi", centre=True,
+                progress=True, actions=None, strict=False):
+    """A folder of raw NTU `.skeleton` files; the load report is kept in `meta["skipped"]`."""
+    from minigan.data import ntu
+
+    sequences, acts, names, report = ntu.load_directory(directory, missing_list=missing_list, strict=strict,
+                                                        progress=progress, actions=actions)
+    if not sequences:
+        raise ValueError(f"prepare_ntu: no usable sequence in {directory} ({len(report.skipped)} file(s) skipped)")
+    skipped = [[str(n), str(r)] for n, r in report.skipped]
+    return prepare_sequences(sequences, acts, "ntu", seed, test_fraction, order, centre, progress,
+                             {"input": str(directory), "read": int(report.read), "skipped": skipped})
+
+
+def prepare_ctrgcn(path, seed=0, test_fraction=0.2, order="tssi", centre=True, progress=True):
+    """A CTR-GCN `NTU60_*.npz`: its own train and test splits are merged, then split again by `seed`."""
+    from minigan.data import preprocessed
+
+    train, train_acts = preprocessed.load_ctrgcn_npz(path, "train")
+    test, test_acts = preprocessed.load_ctrgcn_npz(path, "test")
+    acts = np.concatenate([train_acts, test_acts])
+    return prepare_sequences(list(train) + list(test), acts, "ctrgcn", seed, test_fraction, order, centre,
+                             progress, {"input": str(path)})
+
+
+def prepare_stgcn(data_path, label_path, seed=0, test_fraction=0.2, order="tssi", centre=True, progress=True):
+    """An st-gcn / 2s-AGCN `*_data_joint.npy` with its label pickle."""
+    from minigan.data import preprocessed
+
+    sequences, acts, _ = preprocessed.load_stgcn_npy(data_path, label_path)
+    return prepare_sequences(sequences, acts, "stgcn", seed, test_fraction, order, centre, progress,
+                             {"input": str(data_path), "labels": str(label_path)})

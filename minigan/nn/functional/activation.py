@@ -1,0 +1,58 @@
+"""Element-wise activations, forward and backward; every function keeps the input's shape and dtype.
+
+Shapes:
+    x: any shape -> out: the same shape
+"""
+import numpy as np
+
+
+def relu_forward(x):
+    """out = max(x, 0). Returns (out, cache)."""
+    out = np.maximum(x, 0)
+    return out, out
+
+
+def relu_backward(dout, cache):
+    """dx = dout where the output is positive, else 0 (torch's choice at x == 0: gradient 0)."""
+    out = cache
+    return np.where(out > 0, dout, 0).astype(dout.dtype, copy=False)
+
+
+def leaky_relu_forward(x, negative_slope=0.01):
+    """out = x for x > 0, negative_slope * x otherwise. Returns (out, cache)."""
+    positive = x > 0
+    out = np.where(positive, x, x * negative_slope).astype(x.dtype, copy=False)
+    return out, (positive, negative_slope)
+
+
+def leaky_relu_backward(dout, cache):
+    """dx = dout for x > 0, negative_slope * dout otherwise."""
+    positive, negative_slope = cache
+    return np.where(positive, dout, dout * negative_slope).astype(dout.dtype, copy=False)
+
+
+def tanh_forward(x):
+    """out = tanh(x). Returns (out, cache): the output, since tanh' = 1 - tanh^2."""
+    out = np.tanh(x)
+    return out, out
+
+
+def tanh_backward(dout, cache):
+    out = cache
+    return dout * (1 - out * out)
+
+
+def sigmoid_forward(x):
+    """out = 1 / (1 + exp(-x)), computed without overflow for large |x|. Returns (out, cache)."""
+    # exp(-|x|) is in (0, 1]: no overflow. For x < 0 the equivalent form exp(x) / (1 + exp(x)) keeps
+    # tiny outputs accurate instead of rounding 1 - something to 0.
+    e = np.exp(-np.abs(x))
+    denom = 1 + e
+    out = np.where(x >= 0, 1 / denom, e / denom).astype(x.dtype, copy=False)
+    return out, out
+
+
+def sigmoid_backward(dout, cache):
+    """dx = dout * (1 - out) * out, torch's formula."""
+    out = cache
+    return dout * (1 - out) * out

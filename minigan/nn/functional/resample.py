@@ -1,0 +1,199 @@
+"""Upsampling (nearest and bilinear, integer scale) and reflection padding, forward and backward.
+
+Bilinear follows torch's `align_corners=False`: output pixel `dst` reads the source coordinate
+
+    src = (dst + 0.5) / s - 0.5,   clamped at 0,
+
+and blends the two neighbours `floor(src)` and `floor(src) + 1` (the second clamped to the last row).
+With an integer scale `s` the output rows split into `s` phases (`dst = s * k + p`); every row of one
+phase has the same offset `(p + 0.5) / s - 0.5` from its source row `k`, hence the same weights. For
+`s = 2` the weights are 0.25 / 0.75. So the fast kernel is a loop over phases with slice arithmetic,
+done along H and then along W (bilinear is separable), and its backward is the transpose: the same
+slices, added the other way.
+"""
+import math
+
+import numpy as np
+
+
+def _check_scale(fname, scale_factor):
+    s = scale_factor
+    if isinstance(s, (float, np.floating)) and float(s).is_integer():
+        s = int(s)
+    if not isinstance(s, (int, np.integer)) or isinstance(s, bool) or s < 1:
+        raise ValueError(f"{fname}: scale_factor must be a positive integer, got {scale_factor!r}")
+    return int(s)
+
+
+def _check_4d(fname, x):
+    if not isinstance(x, np.ndarray) or x.ndim != 4:
+        shape = getattr(x, "shape", type(x).__name__)
+        raise ValueError(f"{fname}: expected input of shape (N, C, H, W), got {shape}")
+
+
+def _phase_weight(p, s):
+    """(offset < 0, weight of the upper neighbour) for output phase p of scale s."""
+    off = (p + 0.5) / s - 0.5
+    # off < 0: rows read source k-1 and k (weight 1 + off on k); off >= 0: rows k and k+1.
+    return (off < 0.0), (1.0 + off if off < 0.0 else off)
+
+
+def _index(axis, i):
+    """Index tuple selecting `i` on a negative `axis` (-1: W, -2: H) of an array."""
+    return (Ellipsis, i) + (slice(None),) * (-axis - 1)
+
+
+def _lerp_forward(x, s, axis):
+    """Linear upsampling by `s` along `axis` (-1 or -2), torch's align_corners=False."""
+    n = x.shape[axis]
+    at = lambda i: _index(axis, i)  # noqa: E731 - a short local index helper
+    # Phases get their own axis right after `axis`, so each phase writes a contiguous block of rows
+    # (axis -2) or a strided column set (axis -1); the reshape afterwards interleaves them for free.
+    out_shape = list(x.shape)
+    out_shape.insert(x.ndim + axis + 1, s)
+    out = np.empty(out_shape, dtype=x.dtype)  # (..., n, s[, W])
+    lo, hi = x[at(slice(None, -1))], x[at(slice(1, None))]  # neighbours k and k+1, n-1 each
+    for p in range(s):
+        before, w = _phase_weight(p, s)
+        o = out[(Ellipsis, slice(None), p, slice(None))] if axis == -2 else out[(Ellipsis, p)]  # (..., n[, W])
+        inner = o[at(slice(1, None))] if before else o[at(slice(None, -1))]
+        np.multiply(lo, 1.0 - w, out=inner)
+        inner += w * hi
+        # The border row reads one source row only (src clamped at 0, or its neighbour clamped at n-1).
+        o[at(0 if before else n - 1)] = x[at(0 if before else n - 1)]
+    shape = list(x.shape)
+    shape[axis] = n * s
+    return out.reshape(shape)
+
+
+def _lerp_backward(dout, s, axis):
+    """Transpose of `_lerp_forward`: scatter each phase's gradient back onto its two source rows."""
+    n = dout.shape[axis] // s
+    at = lambda i: _index(axis, i)  # noqa: E731
+    split = list(dout.shape)
+    split[axis : axis + 1 if axis != -1 else None] = [n, s]
+    g_all = dout.reshape(split)  # (..., n, s[, W])
+    dx_shape = list(dout.shape)
+    dx_shape[axis] = n
+    dx = np.zeros(dx_shape, dtype=dout.dtype)
+    lo, hi = dx[at(slice(None, -1))], dx[at(slice(1, None))]
+    for p in range(s):
+        before, w = _phase_weight(p, s)
+        g = g_all[(Ellipsis, slice(None), p, slice(None))] if axis == -2 else g_all[(Ellipsis, p)]
+        inner = g[at(slice(1, None))] if before else g[at(slice(None, -1))]
+        lo += (1.0 - w) * inner
+        hi += w * inner
+        dx[at(0 if before else n - 1)] += g[at(0 if before else n - 1)]
+    return dx
+
+
+def upsample_forward(x, scale_factor=2, mode="nearest"):
+    """Upsample an NCHW batch by an integer factor, like torch's `F.interpolate(align_corners=False)`.
+
+    Shapes:
+        x: (N, C, H, W) -> out: (N, C, H * s, W * s)
+    `mode="nearest"` copies source pixel `floor(dst / s)`; `mode="bilinear"` blends as described in
+    the module docstring. Returns (out, cache).
+    """
+    _check_4d("upsample_forward", x)
+    s = _check_scale("upsample_forward", scale_factor)
+    N, C, H, W = x.shape
+    if mode == "nearest":
+        out = np.broadcast_to(x[:, :, :, None, :, None], (N, C, H, s, W, s))  # (N, C, H, s, W, s)
+        out = out.reshape(N, C, H * s, W * s)  # (N, C, H*s, W*s), a copy
+    elif mode == "bilinear":
+        out = _lerp_forward(x, s, axis=-2)  # (N, C, H*s, W)
+        out = _lerp_forward(out, s, axis=-1)  # (N, C, H*s, W*s)
+    else:
+        raise ValueError(f"upsample_forward: mode must be 'nearest' or 'bilinear', got {mode!r}")
+    return out, (x.shape, s, mode)
+
+
+def upsample_backward(dout, cache):
+    """Gradient of `upsample_forward`: (N, C, H*s, W*s) -> dx (N, C, H, W)."""
+    (N, C, H, W), s, mode = cache
+    if dout.shape != (N, C, H * s, W * s):
+        raise ValueError(f"upsample_backward: expected dout of shape {(N, C, H * s, W * s)}, got {dout.shape}")
+    if mode == "nearest":
+        # Each source pixel was copied into an s x s block: its gradient is the block's sum.
+        return dout.reshape(N, C, H, s, W, s).sum(axis=(3, 5))  # (N, C, H, W)
+    dx = _lerp_backward(dout, s, axis=-1)  # (N, C, H*s, W)
+    return _lerp_backward(dx, s, axis=-2)  # (N, C, H, W)
+
+
+def upsample_naive(x, scale_factor=2, mode="nearest"):
+    """Loop-per-output-pixel reference of `upsample_forward`, written to be read, not run on big inputs."""
+    s = _check_scale("upsample_naive", scale_factor)
+    N, C, H, W = x.shape
+    out = np.zeros((N, C, H * s, W * s), dtype=x.dtype)
+
+    def source(dst, size):
+        # torch computes with the reciprocal scale 1/s when given a scale factor.
+        if mode == "nearest":
+            return min(int(math.floor(dst * (1.0 / s))), size - 1), 0, 0.0
+        src = max((dst + 0.5) * (1.0 / s) - 0.5, 0.0)
+        i0 = int(math.floor(src))
+        return i0, min(i0 + 1, size - 1), src - i0
+
+    for i in range(H * s):
+        i0, i1, a = source(i, H)
+        for j in range(W * s):
+            j0, j1, b = source(j, W)
+            if mode == "nearest":
+                out[:, :, i, j] = x[:, :, i0, j0]
+            else:
+                out[:, :, i, j] = ((1 - a) * (1 - b) * x[:, :, i0, j0] + (1 - a) * b * x[:, :, i0, j1]
+                                   + a * (1 - b) * x[:, :, i1, j0] + a * b * x[:, :, i1, j1])
+    return out
+
+
+def _check_padding(fname, padding):
+    if isinstance(padding, (int, np.integer)) and not isinstance(padding, bool):
+        padding = (int(padding),) * 4
+    padding = tuple(padding)
+    if len(padding) != 4 or any(not isinstance(p, (int, np.integer)) or p < 0 for p in padding):
+        raise ValueError(f"{fname}: padding must be an int or (left, right, top, bottom) of ints >= 0, got {padding}")
+    return tuple(int(p) for p in padding)
+
+
+def reflection_pad2d_forward(x, padding):
+    """Pad H and W by reflecting the border (the edge pixel itself is not repeated), like torch.
+
+    Shapes:
+        x: (N, C, H, W) -> out: (N, C, H + top + bottom, W + left + right)
+    `padding` is an int or (left, right, top, bottom); each side must be smaller than its dimension.
+    Returns (out, cache).
+    """
+    _check_4d("reflection_pad2d_forward", x)
+    left, right, top, bottom = _check_padding("reflection_pad2d_forward", padding)
+    N, C, H, W = x.shape
+    if max(left, right) >= W or max(top, bottom) >= H:
+        raise ValueError(
+            f"reflection_pad2d_forward: padding (left, right, top, bottom)={(left, right, top, bottom)} "
+            f"must be smaller than the input's (H, W)={(H, W)}; input shape {x.shape}"
+        )
+    out = np.empty((N, C, H + top + bottom, W + left + right), dtype=x.dtype)  # (N, C, H', W')
+    rows = out[:, :, top : top + H]  # (N, C, H, W')
+    rows[..., left : left + W] = x
+    # Column left-1-j mirrors column left+1+j of the input (edge column excluded).
+    rows[..., :left] = x[..., 1 : left + 1][..., ::-1]
+    rows[..., left + W :] = x[..., W - 1 - right : W - 1][..., ::-1]
+    # Rows mirror the already padded rows, which fills the corners too.
+    out[:, :, :top] = rows[:, :, 1 : top + 1][:, :, ::-1]
+    out[:, :, top + H :] = rows[:, :, H - 1 - bottom : H - 1][:, :, ::-1]
+    return out, (x.shape, (left, right, top, bottom))
+
+
+def reflection_pad2d_backward(dout, cache):
+    """Gradient of `reflection_pad2d_forward`: fold the reflected borders back onto their sources."""
+    (N, C, H, W), (left, right, top, bottom) = cache
+    expected = (N, C, H + top + bottom, W + left + right)
+    if dout.shape != expected:
+        raise ValueError(f"reflection_pad2d_backward: expected dout of shape {expected}, got {dout.shape}")
+    drows = dout[:, :, top : top + H].copy()  # (N, C, H, W')
+    drows[:, :, 1 : top + 1] += dout[:, :, :top][:, :, ::-1]
+    drows[:, :, H - 1 - bottom : H - 1] += dout[:, :, top + H :][:, :, ::-1]
+    dx = drows[..., left : left + W].copy()  # (N, C, H, W)
+    dx[..., 1 : left + 1] += drows[..., :left][..., ::-1]
+    dx[..., W - 1 - right : W - 1] += drows[..., left + W :][..., ::-1]
+    return dx
