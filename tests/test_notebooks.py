@@ -15,7 +15,7 @@ NBS = pathlib.Path(__file__).resolve().parent.parent / "nbs"
 OVERRIDES = {
     "01_tssi.ipynb": "N_PER_CLASS = 4",
     "02_layers.ipynb": "",
-    "03_training.ipynb": "",
+    "03_training.ipynb": "EPOCHS = 1; N_PER_CLASS = 4; WIDTH = 8; D_WIDTH = 2; DIM_Z = 8; BATCH_SIZE = 8",
     "04_evaluation.ipynb": "",
 }
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from minigan.skeleton import NUM_JOINTS
 
@@ -66,7 +67,7 @@ class SkeletonFile:
     """A whole `.skeleton` file: `frames[t]` is the list of bodies of frame t (possibly empty)."""
 
     frames: list = field(default_factory=list)
-    path: str = None  # where it was read from, for error messages
+    path: str | None = None  # where it was read from, for error messages
 
     @property
     def num_frames(self):
@@ -93,7 +94,8 @@ class _Lines:
     def take(self, count, what):
         """The next `count` lines, or an error at the line after the last one."""
         if self.i + count > len(self.lines):
-            self.fail(len(self.lines) + 1, f"unexpected end of file, expected {what}")
+            self.fail(len(self.lines) + 1, f"unexpected end of file after {len(self.lines)} lines, "
+                                           f"expected {what}")
         block = self.lines[self.i:self.i + count]
         self.i += count
         return block
@@ -119,7 +121,22 @@ class _Lines:
             self.fail(lineno, f"expected a number for {what}, got {text!r}")
 
 
+def _locate_joint_error(src, block, first, where):
+    """The slow path, only for a malformed block: find the first bad line and value and raise there."""
+    for k, text in enumerate(block):
+        values = text.split()
+        if len(values) != 12:
+            src.fail(first + k, f"expected a joint line of 12 values for {where}, got {len(values)}")
+        for value in values:
+            src.number(value, first + k, f"a joint value of {where}")
+    src.fail(first, f"could not read the 25 joint lines of {where}")
+
+
 def _read_body(src, where):
+    if src.i < len(src.lines) and len(src.lines[src.i].split()) == 1:
+        # A lone count where a body should be: the body count of this frame says too many.
+        src.fail(src.i + 1, f"expected a body line for {where} (10 values), got the single value "
+                            f"{src.lines[src.i].strip()!r}: the frame has fewer bodies than its count says")
     values = src.fields(10, f"a body line for {where}")
     line = src.i
     ints = [src.integer(values[k], line, name) for k, name in
@@ -132,17 +149,13 @@ def _read_body(src, where):
     if count != NUM_JOINTS:
         src.fail(src.i, f"expected {NUM_JOINTS} joints for {where}, got {count}")
     first = src.i + 1
-    rows = [text.split() for text in src.take(NUM_JOINTS, f"{NUM_JOINTS} joint lines for {where}")]
-    for k, row in enumerate(rows):
-        if len(row) != 12:
-            src.fail(first + k, f"expected a joint line of 12 values for {where}, got {len(row)}")
-    try:
-        joints = np.array(rows, dtype=np.float64)  # (25, 12), converted in one call
+    block = src.take(NUM_JOINTS, f"{NUM_JOINTS} joint lines for {where}")
+    try:  # numpy's C parser converts the 25 x 12 block in one call
+        joints = np.loadtxt(block, dtype=np.float64, comments=None, ndmin=2)  # (25, 12)
     except ValueError:
-        for k, row in enumerate(rows):  # slow path, only to locate the bad value
-            for text in row:
-                src.number(text, first + k, f"a joint value of {where}")
-        raise
+        joints = None
+    if joints is None or joints.shape != (NUM_JOINTS, 12):
+        _locate_joint_error(src, block, first, where)
     return Body(ints[0], *ints[1:], lean_x, lean_y, tracking, joints)
 
 
@@ -265,6 +278,9 @@ def main_body_joints(skeleton_file):
     The main actor is the body ID whose joint positions vary most over time: the variance over its
     frames of each joint's x, y and z, summed over joints and axes. Ties go to the ID seen first.
     Frames without that body are dropped.
+
+    Shapes:
+        frames of (25, 12) joints -> (T', 25, 3), T' = number of frames in which the main actor appears
     """
     tracks = {}  # body ID -> list of (25, 3), in order of first appearance
     for bodies in skeleton_file.frames:
@@ -346,8 +362,6 @@ def load_directory(directory, missing_list=None, strict=False, progress=True, ac
     else:
         missing = {n[:-len(".skeleton")] if n.endswith(".skeleton") else n for n in missing_list}
     wanted = None if actions is None else {int(a) for a in actions}
-
-    from tqdm.auto import tqdm
 
     sequences, labels, names, report = [], [], [], LoadReport()
     for path in tqdm(paths, desc="reading NTU skeletons", unit="file", disable=not progress):

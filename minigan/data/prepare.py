@@ -59,11 +59,14 @@ def prepare_sequences(sequences, actions, source, seed=0, test_fraction=0.2, ord
         bar.update(len(seqs[s:s + CHUNK]))
     if centre:
         seqs = tssi.centre(seqs)
-    scaler = tssi.Scaler().fit(seqs[is_train])  # the test split never informs the scaling
-    images = np.empty((len(seqs), 3, tssi.SIZE, tssi.SIZE), dtype=np.float32)
+    images = np.empty((len(seqs), tssi.SIZE, tssi.SIZE, 3), dtype=np.float32)  # (N, 64, 64, 3) metres
     for s in range(0, len(seqs), CHUNK):
-        images[s:s + CHUNK] = tssi.encode(seqs[s:s + CHUNK], scaler, order)
+        images[s:s + CHUNK] = tssi.pseudo_images(seqs[s:s + CHUNK], order)
         bar.update(len(seqs[s:s + CHUNK]))
+    # Fitted on the training images themselves (after resizing), so they span exactly [-1, 1];
+    # the test split never informs the scaling.
+    scaler = tssi.Scaler().fit(images[is_train])
+    images = tssi.scale_images(images, scaler)  # (N, 3, 64, 64)
     bar.close()
 
     meta = {

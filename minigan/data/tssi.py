@@ -87,7 +87,8 @@ def resample_time(seq, length=FRAMES):
     """
     seq = _check_sequence(seq, "resample_time")
     m = linear_matrix(seq.shape[-3], length, seq.dtype)  # (length, T)
-    return np.einsum("tT,...Tjc->...tjc", m, seq)
+    lead, (T, J, C) = seq.shape[:-3], seq.shape[-3:]
+    return (m @ seq.reshape(*lead, T, J * C)).reshape(*lead, length, J, C)  # (..., length, 25, 3)
 
 
 def resample_many(sequences, length=FRAMES):
@@ -138,7 +139,11 @@ def resize_bilinear(img, size):
     dtype = img.dtype if np.issubdtype(img.dtype, np.floating) else np.float32
     ry = bilinear_matrix(img.shape[-3], int(h), dtype)  # (h, H)
     rx = bilinear_matrix(img.shape[-2], int(w), dtype)  # (w, W)
-    return np.einsum("hH,...HWc,wW->...hwc", ry, img.astype(dtype, copy=False), rx)
+    img = img.astype(dtype, copy=False)
+    lead, (H, W, C) = img.shape[:-3], img.shape[-3:]
+    rows = ry @ img.reshape(*lead, H, W * C)  # (..., h, W * C): one BLAS product over all columns
+    rows = rows.reshape(*lead, int(h), W, C).swapaxes(-1, -2)  # (..., h, C, W)
+    return (rows @ rx.T).swapaxes(-1, -2)  # (..., h, w, C)
 
 
 def averaging_matrix(order=TSSI_ORDER, dtype=np.float32):
@@ -210,19 +215,33 @@ def _as_batch(sequences, frames):
     return resample_many(sequences, frames)
 
 
-def encode(sequences, scaler, order=TSSI_ORDER, frames=FRAMES, size=SIZE):
-    """Skeleton sequences (metres) -> pseudo-images in [-1, 1].
+def pseudo_images(sequences, order=TSSI_ORDER, frames=FRAMES, size=SIZE):
+    """Skeleton sequences -> unscaled pseudo-images, channels last, still in metres.
 
-    Shapes: list of `(T_i, 25, 3)` or `(N, T, 25, 3)` -> `(N, 3, size, size)` float32, through
-    `(N, frames, 25, 3)` -> `(N, frames, J', 3)` -> `(N, size, size, 3)`.
-    Values outside the scaler's range (test samples beyond the training range) are clipped, so real
-    images live in the same [-1, 1] as the generator's tanh output.
+    Shapes: list of `(T_i, 25, 3)` or `(N, T, 25, 3)` -> `(N, size, size, 3)` float32, through
+    `(N, frames, 25, 3)` -> `(N, frames, J', 3)`.
     """
     seq = _as_batch(sequences, frames)  # (N, frames, 25, 3)
     img = to_pseudo_image(seq, order)  # (N, frames, J', 3)
-    img = resize_bilinear(img, (size, size))  # (N, size, size, 3)
-    img = np.clip(scaler.transform(img), -1.0, 1.0)  # (N, size, size, 3)
-    return np.ascontiguousarray(img.transpose(0, 3, 1, 2), dtype=np.float32)  # (N, 3, size, size)
+    return resize_bilinear(img, (size, size)).astype(np.float32, copy=False)  # (N, size, size, 3)
+
+
+def scale_images(img, scaler):
+    """`(N, H, W, 3)` metres -> `(N, 3, H, W)` float32 in [-1, 1], channels first.
+
+    Values outside the scaler's range (test samples beyond the training range) are clipped, so real
+    images live in the same [-1, 1] as the generator's tanh output.
+    """
+    img = np.clip(scaler.transform(img), -1.0, 1.0)  # (N, H, W, 3)
+    return np.ascontiguousarray(img.transpose(0, 3, 1, 2), dtype=np.float32)  # (N, 3, H, W)
+
+
+def encode(sequences, scaler, order=TSSI_ORDER, frames=FRAMES, size=SIZE):
+    """Skeleton sequences (metres) -> pseudo-images in [-1, 1]: `pseudo_images` then `scale_images`.
+
+    Shapes: list of `(T_i, 25, 3)` or `(N, T, 25, 3)` -> `(N, 3, size, size)` float32.
+    """
+    return scale_images(pseudo_images(sequences, order, frames, size), scaler)
 
 
 def decode(images, scaler, order=TSSI_ORDER, frames=FRAMES):
@@ -238,7 +257,8 @@ def decode(images, scaler, order=TSSI_ORDER, frames=FRAMES):
     img = scaler.inverse(images.astype(np.float32, copy=False).transpose(0, 2, 3, 1))  # (N, H, W, 3)
     img = resize_bilinear(img, (frames, order.size))  # (N, frames, J', 3)
     avg = averaging_matrix(order, img.dtype)  # (J', 25)
-    return np.einsum("ntkc,kj->ntjc", img, avg).astype(np.float32, copy=False)  # (N, frames, 25, 3)
+    seq = img.swapaxes(-1, -2) @ avg  # (N, frames, 3, 25)
+    return np.ascontiguousarray(seq.swapaxes(-1, -2), dtype=np.float32)  # (N, frames, 25, 3)
 
 
 def round_trip_error_mm(sequences, scaler, order=TSSI_ORDER, frames=FRAMES, size=SIZE):

@@ -11,9 +11,14 @@ from .batchnorm import BatchNorm2d
 from .activation import ReLU, LeakyReLU, Tanh, Sigmoid
 from .shape import Reshape, Flatten
 from .loss import BCELoss
+from .linear import Linear
+from .pool import AvgPool2d, MaxPool2d, AdaptiveAvgPool2d
+from .dropout import Dropout
+from .cross_entropy import CrossEntropyLoss
 
 __all__ = [
     "Module", "Parameter", "Sequential", "check_input", "gradcheck", "numerical_gradient", "rel_error",
     "Conv2d", "ConvTranspose2d", "Upsample", "ReflectionPad2d", "BatchNorm2d",
     "ReLU", "LeakyReLU", "Tanh", "Sigmoid", "Reshape", "Flatten", "BCELoss",
+    "Linear", "AvgPool2d", "MaxPool2d", "AdaptiveAvgPool2d", "Dropout", "CrossEntropyLoss",
 ]

@@ -15,20 +15,24 @@ def relu_forward(x):
 def relu_backward(dout, cache):
     """dx = dout where the output is positive, else 0 (torch's choice at x == 0: gradient 0)."""
     out = cache
-    return np.where(out > 0, dout, 0).astype(dout.dtype, copy=False)
+    # Multiplying by the boolean mask is one fused pass, several times faster than np.where.
+    return dout * (out > 0)
 
 
 def leaky_relu_forward(x, negative_slope=0.01):
     """out = x for x > 0, negative_slope * x otherwise. Returns (out, cache)."""
     positive = x > 0
-    out = np.where(positive, x, x * negative_slope).astype(x.dtype, copy=False)
-    return out, (positive, negative_slope)
+    # The local slope, 1 or negative_slope, built from the mask in two fused passes (both values
+    # exact: 0 * slope + 1 and 1 * slope + 0); forward and backward are then one multiply each.
+    slope = np.multiply(~positive, negative_slope, dtype=x.dtype)  # like x
+    slope += positive
+    return x * slope, slope
 
 
 def leaky_relu_backward(dout, cache):
     """dx = dout for x > 0, negative_slope * dout otherwise."""
-    positive, negative_slope = cache
-    return np.where(positive, dout, dout * negative_slope).astype(dout.dtype, copy=False)
+    slope = cache
+    return dout * slope
 
 
 def tanh_forward(x):

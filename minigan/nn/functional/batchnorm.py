@@ -65,9 +65,10 @@ def batchnorm2d_forward(x, weight, bias, running_mean, running_var, training, mo
         mean, var = running_mean, running_var
         xc = x - _per_channel(mean)  # (N, C, H, W)
     inv_std = 1.0 / np.sqrt(var + eps)  # (C,)
-    xhat = xc
-    xhat *= _per_channel(inv_std)  # (N, C, H, W), in place: xc is not needed any more
-    out = xhat * _per_channel(weight) if weight is not None else xhat.copy()
+    # out = weight * xhat + bias straight from xc with the combined scale: one pass over the batch
+    # fewer than forming xhat first. The cache keeps xc and inv_std; backward folds inv_std in.
+    scale = inv_std if weight is None else weight * inv_std  # (C,)
+    out = xc * _per_channel(scale)  # (N, C, H, W)
     if bias is not None:
         out += _per_channel(bias)
 
@@ -76,7 +77,7 @@ def batchnorm2d_forward(x, weight, bias, running_mean, running_var, training, mo
         unbiased = var * (M / (M - 1))  # (C,)
         new_mean = (1 - momentum) * running_mean + momentum * mean.astype(running_mean.dtype)
         new_var = (1 - momentum) * running_var + momentum * unbiased.astype(running_var.dtype)
-    cache = (xhat, inv_std, weight, bias is not None, use_batch)
+    cache = (xc, inv_std, scale, weight is not None, bias is not None, use_batch)
     return out, new_mean, new_var, cache
 
 
@@ -86,20 +87,20 @@ def batchnorm2d_backward(dout, cache):
     Shapes:
         dout: (N, C, H, W) -> dx: (N, C, H, W), dweight: (C,), dbias: (C,)
     """
-    xhat, inv_std, weight, has_bias, use_batch = cache
-    if dout.shape != xhat.shape:
-        raise ValueError(f"batchnorm2d_backward: expected dout of shape {xhat.shape}, got {dout.shape}")
+    xc, inv_std, scale, has_weight, has_bias, use_batch = cache
+    if dout.shape != xc.shape:
+        raise ValueError(f"batchnorm2d_backward: expected dout of shape {xc.shape}, got {dout.shape}")
     N, C, H, W = dout.shape
     M = N * H * W
     dbias = _sum_nhw(dout)  # (C,)
-    dweight = _dot_nhw(dout, xhat)  # (C,)
-    scale = inv_std if weight is None else weight * inv_std  # (C,) d out / d x at fixed statistics
+    dweight = _dot_nhw(dout, xc) * inv_std  # (C,) sum(dout * xhat), with xhat = xc * inv_std
     if use_batch:
-        # dx = scale * (dout - mean(dout) - xhat * mean(dout * xhat)), the compact formula above.
-        dx = xhat * _per_channel(dweight / M)  # (N, C, H, W)
+        # dx = scale * (dout - mean(dout) - xhat * mean(dout * xhat)), the compact formula above;
+        # scale = weight * inv_std is d out / d x at fixed statistics.
+        dx = xc * _per_channel(dweight * inv_std / M)  # (N, C, H, W)
+        dx += _per_channel(dbias / M)
         np.subtract(dout, dx, out=dx)
-        dx -= _per_channel(dbias / M)
         dx *= _per_channel(scale)
     else:
         dx = dout * _per_channel(scale)  # (N, C, H, W)
-    return dx, (dweight if weight is not None else None), (dbias if has_bias else None)
+    return dx, (dweight if has_weight else None), (dbias if has_bias else None)

@@ -50,75 +50,43 @@ def _plan(x_shape, w_shape, stride, padding, func):
     g.kHs = -(-kH // sh)  # kernel rows of one phase: ceil(k / s)
     g.kWs = -(-kW // sw)
     g.L = N * g.Hs * g.Ws  # grid positions, all samples
-    g.tail = (g.kHs - 1) * g.Ws + (g.kWs - 1)  # zeros after the last sample for the largest shift
+    # Kernel offset (p, q) is the column shift p*Ws + q. The flattened grids carry M = span zero
+    # columns on each side, so every shifted slice, forward or backward, stays inside the array.
     g.offsets = [p * g.Ws + q for p in range(g.kHs) for q in range(g.kWs)]
+    g.span = g.offsets[-1]
+    g.M = g.span
     return g
 
 
-def _phases(g, size_h, size_w):
+def _phases(g):
     """For each phase (a, b): rows/cols of the unpadded image it holds and where they go in the grid."""
     for a in range(g.sh):
         h0 = (a - g.ph) % g.sh  # first image row whose padded index is a (mod s)
         u0 = (h0 + g.ph) // g.sh
-        nh = len(range(h0, size_h, g.sh))
+        nh = len(range(h0, g.H, g.sh))
         for b in range(g.sw):
             w0 = (b - g.pw) % g.sw
             v0 = (w0 + g.pw) // g.sw
-            nw = len(range(w0, size_w, g.sw))
+            nw = len(range(w0, g.W, g.sw))
             yield a, b, (slice(h0, None, g.sh), slice(w0, None, g.sw)), (slice(u0, u0 + nh), slice(v0, v0 + nw))
 
 
 def _to_grid(x, g):
-    """(N, C, H, W) -> zero-padded, space-to-depth, flattened grid (C*sh*sw, L + tail)."""
-    flat = np.zeros((g.C * g.sh * g.sw, g.L + g.tail), dtype=x.dtype)
-    grid = flat[:, :g.L].reshape(g.C, g.sh, g.sw, g.N, g.Hs, g.Ws)
-    for a, b, (rows, cols), (urows, vcols) in _phases(g, g.H, g.W):
+    """(N, C, H, W) -> zero-padded, space-to-depth, flattened grid (C*sh*sw, M + L + M)."""
+    flat = np.zeros((g.C * g.sh * g.sw, g.L + 2 * g.M), dtype=x.dtype)
+    grid = flat[:, g.M:g.M + g.L].reshape(g.C, g.sh, g.sw, g.N, g.Hs, g.Ws)
+    for a, b, (rows, cols), (urows, vcols) in _phases(g):
         grid[:, a, b, :, urows, vcols] = x[:, :, rows, cols].transpose(1, 0, 2, 3)  # (C, N, ., .)
     return flat
 
 
 def _from_grid(flat, g):
-    """Adjoint of `_to_grid`: (C*sh*sw, L + tail) -> (N, C, H, W), padding dropped."""
-    grid = flat[:, :g.L].reshape(g.C, g.sh, g.sw, g.N, g.Hs, g.Ws)
+    """Adjoint of `_to_grid`: (C*sh*sw, M + L + M) -> (N, C, H, W), padding dropped."""
+    grid = flat[:, g.M:g.M + g.L].reshape(g.C, g.sh, g.sw, g.N, g.Hs, g.Ws)
     x = np.empty((g.N, g.C, g.H, g.W), dtype=flat.dtype)
-    for a, b, (rows, cols), (urows, vcols) in _phases(g, g.H, g.W):
+    for a, b, (rows, cols), (urows, vcols) in _phases(g):
         x[:, :, rows, cols] = grid[:, a, b, :, urows, vcols].transpose(1, 0, 2, 3)  # (N, C, ., .)
     return x
-
-
-def _im2col(flat, g):
-    """(Cg, L + tail) -> cols (Cg*kHs*kWs, L): one contiguous slice copy per kernel offset."""
-    Cg = flat.shape[0]
-    cols = np.empty((Cg, len(g.offsets), g.L), dtype=flat.dtype)
-    for k, off in enumerate(g.offsets):
-        cols[:, k] = flat[:, off:off + g.L]
-    return cols.reshape(Cg * len(g.offsets), g.L)
-
-
-def _col2im(cols, g):
-    """Adjoint of `_im2col`: (Cg*kHs*kWs, L) -> (Cg, L + tail), one slice add per kernel offset."""
-    cols = cols.reshape(-1, len(g.offsets), g.L)  # (Cg, kHs*kWs, L)
-    flat = np.zeros((cols.shape[0], g.L + g.tail), dtype=cols.dtype)
-    for k, off in enumerate(g.offsets):
-        flat[:, off:off + g.L] += cols[:, k]
-    return flat
-
-
-def _kernel_to_grid(w, g):
-    """(O, C, kH, kW) -> (O, C*sh*sw*kHs*kWs), the kernel split into phases like the input."""
-    O, C = w.shape[:2]
-    wp = np.zeros((O, C, g.kHs * g.sh, g.kWs * g.sw), dtype=w.dtype)
-    wp[:, :, :g.kH, :g.kW] = w  # zero taps where s does not divide k
-    wp = wp.reshape(O, C, g.kHs, g.sh, g.kWs, g.sw).transpose(0, 1, 3, 5, 2, 4)  # (O, C, sh, sw, kHs, kWs)
-    return np.ascontiguousarray(wp).reshape(O, -1)
-
-
-def _kernel_from_grid(wmat, g):
-    """Adjoint of `_kernel_to_grid`: (O, C*sh*sw*kHs*kWs) -> (O, C, kH, kW)."""
-    O = wmat.shape[0]
-    wp = wmat.reshape(O, g.C, g.sh, g.sw, g.kHs, g.kWs).transpose(0, 1, 4, 2, 5, 3)  # (O, C, kHs, sh, kWs, sw)
-    wp = wp.reshape(O, g.C, g.kHs * g.sh, g.kWs * g.sw)
-    return np.ascontiguousarray(wp[:, :, :g.kH, :g.kW])
 
 
 def _out_from_grid(y, g):
@@ -128,10 +96,112 @@ def _out_from_grid(y, g):
 
 
 def _out_to_grid(dout, g):
-    """Adjoint of `_out_from_grid`: (N, O, Ho, Wo) -> (O, L), zero at the thrown-away positions."""
-    grid = np.zeros((g.O, g.N, g.Hs, g.Ws), dtype=dout.dtype)
+    """Adjoint of `_out_from_grid`: (N, O, Ho, Wo) -> (O, M + L + M), zero at the thrown-away positions."""
+    flat = np.zeros((g.O, g.L + 2 * g.M), dtype=dout.dtype)
+    grid = flat[:, g.M:g.M + g.L].reshape(g.O, g.N, g.Hs, g.Ws)
     grid[:, :, :g.Ho, :g.Wo] = dout.transpose(1, 0, 2, 3)  # (O, N, Ho, Wo)
-    return grid.reshape(g.O, g.L)
+    return flat
+
+
+def _kernel_to_grid(w, g):
+    """(O, C, kH, kW) -> (O, Cg, K) with Cg = C*sh*sw channels and K = kHs*kWs offsets, split like the input."""
+    O, C = w.shape[:2]
+    wp = np.zeros((O, C, g.kHs * g.sh, g.kWs * g.sw), dtype=w.dtype)
+    wp[:, :, :g.kH, :g.kW] = w  # zero taps where s does not divide k
+    wp = wp.reshape(O, C, g.kHs, g.sh, g.kWs, g.sw).transpose(0, 1, 3, 5, 2, 4)  # (O, C, sh, sw, kHs, kWs)
+    return np.ascontiguousarray(wp).reshape(O, C * g.sh * g.sw, g.kHs * g.kWs)
+
+
+def _kernel_from_grid(wk, g):
+    """Adjoint of `_kernel_to_grid`: (O, Cg, K) -> (O, C, kH, kW)."""
+    O = wk.shape[0]
+    wp = wk.reshape(O, g.C, g.sh, g.sw, g.kHs, g.kWs).transpose(0, 1, 4, 2, 5, 3)  # (O, C, kHs, sh, kWs, sw)
+    wp = wp.reshape(O, g.C, g.kHs * g.sh, g.kWs * g.sw)
+    return np.ascontiguousarray(wp[:, :, :g.kH, :g.kW])
+
+
+# -- the stride-1 convolution on grids, in column chunks ---------------------------------------
+#
+# With S_k the shift by offset k, the grid convolution is y = sum_k W_k S_k x, and
+#     dx = sum_k S_k^T W_k^T dy,        dW_k = dy (S_k x)^T.
+# Each product can shift its input (im2col: K shifted copies, then one matrix product) or shift
+# its output (one matrix product, then K shifted adds, col2im). Copying the side with fewer
+# channels moves less memory, so each function picks by min(O, Cg). Work is done in chunks of
+# grid columns so that the shifted copies stay in cache and no image-sized im2col matrix is built.
+
+_CHUNK_BYTES = 1 << 23  # about the size of a core's share of the last-level cache
+_MIN_CHUNK = 256
+
+
+def _chunks(stop, rows, itemsize):
+    step = max(_MIN_CHUNK, _CHUNK_BYTES // max(1, rows * itemsize))
+    return ((q0, min(q0 + step, stop)) for q0 in range(0, stop, step))
+
+
+def _gather(flat, offsets, q0, q1, M):
+    """Shifted copies (R, K, q1 - q0): out[:, k, j] = flat[:, M + q0 + j + offsets[k]]."""
+    out = np.empty((flat.shape[0], len(offsets), q1 - q0), dtype=flat.dtype)
+    for k, off in enumerate(offsets):
+        out[:, k] = flat[:, M + q0 + off:M + q1 + off]
+    return out
+
+
+def _grid_forward(xflat, wk, g):
+    """y = sum_k W_k S_k x on the grid: x (Cg, M+L+M), wk (O, Cg, K) -> y (O, L)."""
+    O, Cg, K = wk.shape
+    y = np.empty((O, g.L), dtype=xflat.dtype)
+    if Cg <= O:  # im2col of x, one product per chunk
+        wmat = wk.reshape(O, Cg * K)
+        for q0, q1 in _chunks(g.L, Cg * K, xflat.itemsize):
+            cols = _gather(xflat, g.offsets, q0, q1, g.M)  # (Cg, K, m)
+            np.matmul(wmat, cols.reshape(Cg * K, q1 - q0), out=y[:, q0:q1])
+    else:  # one product for all offsets, then shifted adds of the small output
+        wst = np.ascontiguousarray(wk.transpose(2, 0, 1)).reshape(K * O, Cg)
+        for q0, q1 in _chunks(g.L, K * O, xflat.itemsize):
+            z = (wst @ xflat[:, g.M + q0:g.M + q1 + g.span]).reshape(K, O, -1)  # (K, O, m + span)
+            yc = y[:, q0:q1]
+            yc[...] = z[0, :, :q1 - q0]
+            for k in range(1, K):
+                yc += z[k, :, g.offsets[k]:g.offsets[k] + q1 - q0]
+    return y
+
+
+def _grid_backward_input(dyflat, wk, g):
+    """dx = sum_k S_k^T W_k^T dy: dy (O, M+L+M), wk (O, Cg, K) -> dx (Cg, M+L+M)."""
+    O, Cg, K = wk.shape
+    dx = np.zeros((Cg, g.L + 2 * g.M), dtype=dyflat.dtype)
+    if O < Cg:  # im2col of dy with the negated offsets, one product per chunk
+        wt = np.ascontiguousarray(wk.transpose(1, 0, 2)).reshape(Cg, O * K)
+        neg = [-off for off in g.offsets]
+        for q0, q1 in _chunks(g.L, O * K, dyflat.itemsize):
+            cols = _gather(dyflat, neg, q0, q1, g.M)  # (O, K, m)
+            np.matmul(wt, cols.reshape(O * K, q1 - q0), out=dx[:, g.M + q0:g.M + q1])
+    else:  # col2im: one product, then shifted adds into dx
+        wmt = np.ascontiguousarray(wk.reshape(O, Cg * K).T)  # (Cg*K, O)
+        for q0, q1 in _chunks(g.L, Cg * K, dyflat.itemsize):
+            dcols = (wmt @ dyflat[:, g.M + q0:g.M + q1]).reshape(Cg, K, q1 - q0)
+            for k, off in enumerate(g.offsets):
+                dx[:, g.M + q0 + off:g.M + q1 + off] += dcols[:, k]
+    return dx
+
+
+def _grid_backward_weight(xflat, dyflat, g):
+    """dW_k = dy (S_k x)^T: x (Cg, M+L+M), dy (O, M+L+M) -> (O, Cg, K)."""
+    O, Cg, K = dyflat.shape[0], xflat.shape[0], len(g.offsets)
+    if Cg <= O:  # im2col of x
+        dw = np.zeros((O, Cg * K), dtype=xflat.dtype)
+        for q0, q1 in _chunks(g.L, Cg * K, xflat.itemsize):
+            cols = _gather(xflat, g.offsets, q0, q1, g.M)  # (Cg, K, m)
+            dw += dyflat[:, g.M + q0:g.M + q1] @ cols.reshape(Cg * K, q1 - q0).T
+        return dw.reshape(O, Cg, K)
+    # im2col of dy with the negated offsets: dW_k = (S_k^T dy) x^T, summed over every position
+    # where the shifted dy can be non-zero, i.e. up to L + span.
+    dw = np.zeros((O * K, Cg), dtype=xflat.dtype)
+    neg = [-off for off in g.offsets]
+    for q0, q1 in _chunks(g.L + g.span, O * K, xflat.itemsize):
+        cols = _gather(dyflat, neg, q0, q1, g.M)  # (O, K, m)
+        dw += cols.reshape(O * K, q1 - q0) @ xflat[:, g.M + q0:g.M + q1].T
+    return np.ascontiguousarray(dw.reshape(O, K, Cg).transpose(0, 2, 1))  # (O, Cg, K)
 
 
 def _add_bias(out, bias):
@@ -146,13 +216,13 @@ def conv2d_forward(x, weight, bias, stride, padding):
     Shapes:
         x (N, C, H, W), weight (O, C, kH, kW), bias (O,) or None -> out (N, O, H', W')
         H' = 1 + (H + 2*pad_h - kH) // stride_h, and the same for W'.
-    Returns (out, cache); the cache holds the im2col matrix for the weight gradient.
+    Returns (out, cache); the cache holds the input's grid for the weight gradient.
     """
     g = _plan(x.shape, weight.shape, stride, padding, "conv2d_forward")
-    wmat = _kernel_to_grid(weight, g)  # (O, C*s*s*kHs*kWs)
-    cols = _im2col(_to_grid(x, g), g)  # (C*s*s*kHs*kWs, L)
-    out = _add_bias(_out_from_grid(wmat @ cols, g), bias)  # (N, O, H', W')
-    return out, (g, wmat, cols, bias is not None)
+    wk = _kernel_to_grid(weight, g)  # (O, C*sh*sw, kHs*kWs)
+    xflat = _to_grid(x, g)  # (C*sh*sw, M + L + M)
+    out = _add_bias(_out_from_grid(_grid_forward(xflat, wk, g), g), bias)  # (N, O, H', W')
+    return out, (g, wk, xflat, bias is not None)
 
 
 def conv2d_backward(dout, cache):
@@ -161,10 +231,10 @@ def conv2d_backward(dout, cache):
     Shapes:
         dout (N, O, H', W') -> dx (N, C, H, W), dweight (O, C, kH, kW), dbias (O,)
     """
-    g, wmat, cols, has_bias = cache
-    dgrid = _out_to_grid(dout, g)  # (O, L)
-    dweight = _kernel_from_grid(dgrid @ cols.T, g)  # (O, C, kH, kW)
-    dx = _from_grid(_col2im(wmat.T @ dgrid, g), g)  # (N, C, H, W)
+    g, wk, xflat, has_bias = cache
+    dyflat = _out_to_grid(dout, g)  # (O, M + L + M)
+    dweight = _kernel_from_grid(_grid_backward_weight(xflat, dyflat, g), g)  # (O, C, kH, kW)
+    dx = _from_grid(_grid_backward_input(dyflat, wk, g), g)  # (N, C, H, W)
     dbias = dout.sum(axis=(0, 2, 3)) if has_bias else None  # (O,)
     return dx, dweight, dbias
 
@@ -188,7 +258,7 @@ def conv_transpose2d_forward(x, weight, bias, stride, padding):
     """Transposed convolution, exactly torch's `F.conv_transpose2d` with output_padding 0.
 
     It is the input gradient of a Conv2d with the same weight, stride and padding, so it is
-    computed by that Conv2d's backward matrix product and col2im.
+    computed by that Conv2d's backward.
 
     Shapes:
         x (N, C_in, H, W), weight (C_in, C_out, kH, kW), bias (C_out,) or None -> out (N, C_out, H', W')
@@ -196,10 +266,10 @@ def conv_transpose2d_forward(x, weight, bias, stride, padding):
     Returns (out, cache).
     """
     g = _transpose_plan(x, weight, stride, padding, "conv_transpose2d_forward")
-    wmat = _kernel_to_grid(weight, g)  # (C_in, C_out*s*s*kHs*kWs)
-    xgrid = _out_to_grid(x, g)  # (C_in, L): x sits where the Conv2d's output would
-    out = _add_bias(_from_grid(_col2im(wmat.T @ xgrid, g), g), bias)  # (N, C_out, H', W')
-    return out, (g, wmat, xgrid, bias is not None)
+    wk = _kernel_to_grid(weight, g)  # (C_in, C_out*sh*sw, kHs*kWs)
+    xflat = _out_to_grid(x, g)  # (C_in, M + L + M): x sits where the Conv2d's output would
+    out = _add_bias(_from_grid(_grid_backward_input(xflat, wk, g), g), bias)  # (N, C_out, H', W')
+    return out, (g, wk, xflat, bias is not None)
 
 
 def conv_transpose2d_backward(dout, cache):
@@ -211,9 +281,9 @@ def conv_transpose2d_backward(dout, cache):
     Shapes:
         dout (N, C_out, H', W') -> dx (N, C_in, H, W), dweight (C_in, C_out, kH, kW), dbias (C_out,)
     """
-    g, wmat, xgrid, has_bias = cache
-    cols = _im2col(_to_grid(dout, g), g)  # (C_out*s*s*kHs*kWs, L)
-    dx = _out_from_grid(wmat @ cols, g)  # (N, C_in, H, W)
-    dweight = _kernel_from_grid(xgrid @ cols.T, g)  # (C_in, C_out, kH, kW)
+    g, wk, xflat, has_bias = cache
+    dflat = _to_grid(dout, g)  # (C_out*sh*sw, M + L + M)
+    dx = _out_from_grid(_grid_forward(dflat, wk, g), g)  # (N, C_in, H, W)
+    dweight = _kernel_from_grid(_grid_backward_weight(dflat, xflat, g), g)  # (C_in, C_out, kH, kW)
     dbias = dout.sum(axis=(0, 2, 3)) if has_bias else None  # (C_out,)
     return dx, dweight, dbias

@@ -3,9 +3,9 @@
     loss = mean( -(t * log(x) + (1 - t) * log(1 - x)) ),   each log clamped at -100
 
 so a saturated input (x exactly 0 or 1) gives a finite loss of at most 100 per element. The
-gradient is torch's, with its own clamp of the denominator:
+gradient is torch's, with its own clamp of the denominator (GRAD_EPS, float32(1e-12)):
 
-    dloss/dx = dloss * (x - t) / max(x * (1 - x), 1e-12) / numel
+    dloss/dx = dloss * (x - t) / max(x * (1 - x), GRAD_EPS) / numel
 
 Shapes:
     input, target: any shape (equal) -> loss: () ; dinput: like input
@@ -13,7 +13,8 @@ Shapes:
 import numpy as np
 
 LOG_CLAMP = -100.0
-GRAD_EPS = 1e-12
+# torch stores this clamp as a C float, so in float64 it is float32(1e-12) = 9.9999999600e-13, not 1e-12.
+GRAD_EPS = float(np.float32(1e-12))
 
 
 def bce_forward(input, target):

@@ -46,7 +46,7 @@ def _index(axis, i):
 def _lerp_forward(x, s, axis):
     """Linear upsampling by `s` along `axis` (-1 or -2), torch's align_corners=False."""
     n = x.shape[axis]
-    at = lambda i: _index(axis, i)  # noqa: E731 - a short local index helper
+    at = lambda i: _index(axis, i)  # noqa: E731 - shorthand for indexing along `axis`
     # Phases get their own axis right after `axis`, so each phase writes a contiguous block of rows
     # (axis -2) or a strided column set (axis -1); the reshape afterwards interleaves them for free.
     out_shape = list(x.shape)

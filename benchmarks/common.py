@@ -1,0 +1,65 @@
+"""Timing and memory helpers shared by the benchmarks: medians, ratios, peak memory, markdown."""
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+THREADS = 2
+
+
+def median_ms(fn, repeats=7, warmup=2, setup=None):
+    """Median wall time of `fn()` in milliseconds; `setup()` runs untimed before each call."""
+    for _ in range(warmup):
+        if setup:
+            setup()
+        fn()
+    times = []
+    for _ in range(repeats):
+        if setup:
+            setup()
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return 1e3 * float(np.median(times))
+
+
+def peak_rss_mb(code):
+    """Peak resident memory (MB) that `code` adds, run in a fresh interpreter after its imports.
+
+    Each framework runs in its own process so one cannot inherit the other's allocations; the
+    snippet must define `setup()` (untimed imports and inputs) and `work()`.
+    """
+    script = (
+        "import resource\n" + code +
+        "\nsetup()\nbase = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\nwork()\n"
+        "peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\nprint((peak - base) / 1024)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def machine_line(torch):
+    blas = "unknown BLAS"
+    try:
+        cfg = np.show_config(mode="dicts")
+        blas = cfg["Build Dependencies"]["blas"]["name"] + " " + cfg["Build Dependencies"]["blas"]["version"]
+    except Exception:  # older numpy without mode="dicts"
+        pass
+    env = ", ".join(f"{k}={os.environ[k]}" for k in ("OPENBLAS_CORETYPE", "OMP_NUM_THREADS") if k in os.environ)
+    return (f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores; Python {platform.python_version()}, "
+            f"numpy {np.__version__} ({blas}), torch {torch.__version__} with {torch.get_num_threads()} threads"
+            + (f"; {env}" if env else ""))
+
+
+def markdown_table(header, rows):
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def ratio(a, b):
+    return f"{a / b:.2f}x"

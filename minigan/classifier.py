@@ -1,0 +1,229 @@
+"""An action classifier on TSSI pseudo-images: the feature network of FID, accuracy, diversity, multimodality.
+
+The paper measures FID with ImageNet Inception-v3 features; later work on action-conditioned motion
+(Action2Motion, ACTOR, MDM) uses a recognition network trained on the real motions instead. This is
+that network, small and from scratch with `minigan.nn`:
+
+    (N, 3, 64, 64) -> AvgPool2d(2)                                                    64 -> 32
+                   -> 3 x [Conv2d(3x3, stride 2) -> BatchNorm2d -> LeakyReLU(0.2)]   32 -> 16 -> 8 -> 4
+                   -> AdaptiveAvgPool2d(1) -> Flatten -> Linear -> LeakyReLU(0.2)     = features (N, F)
+                   -> Dropout -> Linear                                              = logits (N, C)
+
+The first average pooling halves the cost of every later layer by four; pseudo-images are smooth
+(bilinear resizes of 100 frames x 49 columns), so little is lost.
+
+trained with softmax cross-entropy and Adam. Training images are stretched and shifted a little in
+time (rows of the image), so the classifier relies on the shape of a motion, not its exact timing.
+"""
+import json
+import pathlib
+import time
+
+import numpy as np
+
+from minigan.nn import (
+    AdaptiveAvgPool2d, AvgPool2d, BatchNorm2d, Conv2d, CrossEntropyLoss, Dropout, Flatten, LeakyReLU, Linear, Module, Sequential,
+    check_input,
+)
+from minigan.optim import Adam
+
+FORMAT = "minigan-classifier/1"
+SHIPPED = "classifier.npz"  # in data_samples/, the network trained on the default synthetic dataset
+
+
+class Classifier(Module):
+    """CNN action classifier; `features(images)` are the penultimate activations used by the metrics.
+
+    `width`: channels of the first block (doubled in each of blocks 2 and 3); `feature_dim`: F. The metadata
+    `actions`, `class_names`, `order` and `scaler` say which data it was trained on; they travel in
+    the saved file so a user cannot evaluate against the wrong classes by accident.
+
+    Shapes:
+        images: (N, 3, 64, 64) -> logits: (N, C); features: (N, F); predict: (N,) int64
+    """
+
+    def __init__(self, num_classes, width=16, feature_dim=64, dropout=0.2, *, rng=None, dtype=np.float32):
+        super().__init__()
+        rng = np.random.default_rng(0) if rng is None else rng
+        self.num_classes, self.width, self.feature_dim, self.dropout = int(num_classes), int(width), int(feature_dim), float(dropout)
+        channels = [3, width, 2 * width, 4 * width]
+        layers = [AvgPool2d(2)]
+        for c_in, c_out in zip(channels[:-1], channels[1:]):
+            # No conv bias: BatchNorm's shift replaces it.
+            layers += [Conv2d(c_in, c_out, 3, 2, 1, bias=False, rng=rng, dtype=dtype), BatchNorm2d(c_out, dtype=dtype), LeakyReLU(0.2)]
+        layers += [AdaptiveAvgPool2d(1), Flatten(), Linear(channels[-1], feature_dim, rng=rng, dtype=dtype), LeakyReLU(0.2)]
+        self.body = Sequential(*layers)
+        self.head = Sequential(Dropout(dropout, rng=rng), Linear(feature_dim, num_classes, rng=rng, dtype=dtype))
+        self.meta = {}
+
+    @property
+    def dtype(self):
+        return self.head[1].weight.data.dtype
+
+    def forward(self, images):
+        check_input(self, images, ndim=4, channels=3, dtype=self.dtype)
+        return self.head(self.body(images))  # (N, C)
+
+    def backward(self, dlogits):
+        return self.body.backward(self.head.backward(dlogits))
+
+    def _eval_batches(self, images, fn, batch_size):
+        """Run `fn` on batches in eval mode (BatchNorm's running statistics, no dropout), modes restored."""
+        images = np.asarray(images, dtype=self.dtype)
+        check_input(self, images, ndim=4, channels=3)
+        modes = [(m, m.training) for m in self.modules()]
+        self.eval()
+        try:
+            out = [fn(images[i:i + batch_size]) for i in range(0, len(images), batch_size)]
+        finally:
+            for m, mode in modes:
+                m.train(mode)
+        return np.concatenate(out, axis=0) if out else np.zeros((0, self.feature_dim), self.dtype)
+
+    def features(self, images, batch_size=256):
+        """Penultimate activations. Shapes: (N, 3, 64, 64) -> (N, F)."""
+        return self._eval_batches(images, self.body, batch_size)
+
+    def logits(self, images, batch_size=256):
+        """Class scores in eval mode. Shapes: (N, 3, 64, 64) -> (N, C)."""
+        return self._eval_batches(images, lambda x: self.head(self.body(x)), batch_size)
+
+    def predict(self, images, batch_size=256):
+        """Most likely class index. Shapes: (N, 3, 64, 64) -> (N,) int64."""
+        return self.logits(images, batch_size).argmax(axis=1).astype(np.int64)
+
+    # -- files ------------------------------------------------------------------------------------
+    def save(self, path):
+        """Weights, architecture and metadata in one `.npz` (no pickles)."""
+        from minigan.train.checkpoint import write_npz_atomic
+
+        config = {"num_classes": self.num_classes, "width": self.width, "feature_dim": self.feature_dim, "dropout": self.dropout}
+        arrays = {"format": np.array(FORMAT), "config": np.array(json.dumps(config)), "meta": np.array(json.dumps(self.meta))}
+        arrays.update({f"state/{k}": v for k, v in self.state_dict().items()})
+        return write_npz_atomic(path, arrays)
+
+    @classmethod
+    def load(cls, path):
+        path = pathlib.Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"no classifier at {path}: train one with `minigan train-classifier`")
+        try:
+            with np.load(path, allow_pickle=False) as f:
+                arrays = {k: f[k] for k in f.files}
+        except Exception as exc:
+            raise ValueError(f"{path} is not a minigan classifier ({type(exc).__name__}: {exc})") from None
+        if str(arrays.get("format", "")) != FORMAT:
+            raise ValueError(f"{path} is not a minigan classifier (no '{FORMAT}' marker)")
+        model = cls(**json.loads(str(arrays["config"])))
+        model.load_state_dict({k[len("state/"):]: v for k, v in arrays.items() if k.startswith("state/")})
+        model.meta = json.loads(str(arrays["meta"]))
+        return model.eval()
+
+    def check_dataset(self, dataset):
+        """A ValueError when `dataset`'s classes or joint order differ from the training data's."""
+        actions = self.meta.get("actions")
+        if actions is not None and list(map(int, dataset.actions)) != list(actions):
+            raise ValueError(
+                f"the classifier was trained on actions {actions}, the dataset has {list(map(int, dataset.actions))}:"
+                " train a classifier on this dataset with `minigan train-classifier --data`"
+            )
+        order = self.meta.get("order")
+        if order is not None and str(dataset.order) != order:
+            raise ValueError(f"the classifier was trained on '{order}' images, the dataset has '{dataset.order}' images")
+
+
+def augment_time(images, rng, max_shift=4.0, max_scale=0.1):
+    """Stretch each image in time (rows) by a factor in 1 +- max_scale and shift it by up to max_shift rows.
+
+    Nearest-row resampling with the first/last row repeated at the ends: a motion that starts a
+    little later or runs a little faster is still the same action. Shapes: (N, C, H, W) -> same.
+    """
+    N, C, H, W = images.shape
+    centre = (H - 1) / 2
+    scale = rng.uniform(1 - max_scale, 1 + max_scale, size=(N, 1))  # (N, 1)
+    shift = rng.uniform(-max_shift, max_shift, size=(N, 1))  # (N, 1)
+    src = centre + (np.arange(H)[None, :] - centre) * scale + shift  # (N, H) source row of each row
+    rows = np.clip(np.rint(src), 0, H - 1).astype(np.int64)  # (N, H)
+    return np.take_along_axis(images, rows[:, None, :, None], axis=2)  # (N, C, H, W)
+
+
+def evaluate_accuracy(classifier, dataset):
+    """Accuracy and per-class accuracy of `classifier` on all of `dataset`'s images."""
+    from minigan.metrics import accuracy
+
+    return accuracy(classifier.predict(dataset.images), dataset.labels, dataset.num_classes)
+
+
+def train_classifier(dataset, epochs=12, batch_size=64, lr=2e-3, width=16, feature_dim=64, dropout=0.2, augment=True,
+                     seed=0, progress=True):
+    """Train a `Classifier` on `dataset.split("train")`; returns it with `meta` (data, accuracy, history).
+
+    Every random draw (initialisation, batch order, augmentation, dropout) comes from
+    `np.random.default_rng(seed)`, so a run is reproducible. The learning rate decays linearly to a
+    tenth over the run. `meta["history"]` holds each epoch's mean loss and, if the dataset has a
+    test split, its accuracy on it.
+    """
+    train = dataset.split("train")
+    test = dataset.split("test")
+    if len(train) < 2:
+        raise ValueError(f"train_classifier: the training split has {len(train)} samples; need at least 2")
+    rng = np.random.default_rng(seed)
+    model = Classifier(dataset.num_classes, width, feature_dim, dropout, rng=rng)
+    criterion = CrossEntropyLoss()
+    opt = Adam(model.parameters(), lr=lr, betas=(0.9, 0.999))
+    history = []
+    start = time.perf_counter()
+    epoch_iter = range(epochs)
+    if progress:
+        from tqdm.auto import tqdm
+
+        epoch_iter = tqdm(epoch_iter, desc="classifier", unit="epoch")
+    for epoch in epoch_iter:
+        opt.lr = lr * (1 - 0.9 * epoch / max(1, epochs - 1))
+        model.train()
+        order = rng.permutation(len(train))
+        losses = []
+        for i in range(0, len(order), batch_size):
+            idx = order[i:i + batch_size]
+            if len(idx) < 2:  # BatchNorm needs 2 samples; the remainder joins the next epoch's shuffle
+                continue
+            x = train.images[idx]  # (B, 3, 64, 64)
+            if augment:
+                x = augment_time(x, rng)
+            loss = criterion(model(x), train.labels[idx])
+            opt.zero_grad()
+            model.backward(criterion.backward())
+            opt.step()
+            losses.append(float(loss))
+        row = {"epoch": epoch + 1, "loss": float(np.mean(losses))}
+        if len(test):
+            row["test_accuracy"] = evaluate_accuracy(model, test)[0]
+        history.append(row)
+        if progress:
+            epoch_iter.set_postfix({k: round(v, 4) for k, v in row.items() if k != "epoch"})
+    model.eval()
+    model.meta = {
+        "actions": [int(a) for a in dataset.actions],
+        "class_names": [str(n) for n in dataset.class_names],
+        "order": str(dataset.order),
+        "centre": bool(getattr(dataset, "centre", True)),
+        "scaler": dataset.scaler.to_dict(),
+        "source": dataset.meta.get("source", "unknown"),
+        "epochs": int(epochs), "seed": int(seed), "train_samples": len(train), "test_samples": len(test),
+        "train_seconds": round(time.perf_counter() - start, 1),
+        "history": history,
+    }
+    if len(test):
+        model.meta["test_accuracy"] = history[-1]["test_accuracy"]
+    return model
+
+
+def shipped_classifier_path():
+    """`data_samples/classifier.npz`, looked up beside the package and in the repository's root."""
+    here = pathlib.Path(__file__).resolve().parent
+    for folder in (here / "data_samples", here.parent / "data_samples"):
+        if (folder / SHIPPED).is_file():
+            return folder / SHIPPED
+    raise FileNotFoundError(
+        f"the shipped classifier data_samples/{SHIPPED} was not found next to {here}; pass --classifier PATH"
+    )

@@ -1,0 +1,86 @@
+"""`minigan evaluate`: FID, recognition accuracy, diversity, multimodality and motion quality of a run."""
+import json
+import math
+import pathlib
+
+from minigan.cli import CLIError
+
+
+def add_arguments(parser):
+    parser.add_argument("--checkpoint", metavar="RUN", required=True, help="a run folder or its checkpoint.npz")
+    parser.add_argument("--classifier", metavar="PATH.npz",
+                        help="the feature network (default: the shipped data_samples/classifier.npz)")
+    parser.add_argument("--data", metavar="PATH.npz",
+                        help="the real dataset (default: the run's own data, e.g. the synthetic motions remade in memory)")
+    parser.add_argument("--n-per-class", type=int, default=250, help="generated samples per class (default 250, the paper's)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the latent draws and the random pairs (default 0)")
+    parser.add_argument("--json", metavar="OUT", help="where to write the results (default RUN/evaluation.json)")
+    parser.add_argument("--plot", action="store_true", help="also plot RUN/eval.jsonl's FID curves to RUN/fid_curves.png")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar while remaking the data")
+
+
+def _real_dataset(args, ck, progress):
+    """--data, or the data the run was trained on: its config's dataset, checked against its scaler."""
+    from minigan.data.dataset import PseudoImageDataset
+    from minigan.train import TrainConfig
+
+    if args.data is not None:
+        if not pathlib.Path(args.data).is_file():
+            raise CLIError(f"no dataset at {args.data}: run `minigan prepare` first")
+        dataset = PseudoImageDataset.load(args.data)
+    else:
+        config = TrainConfig.from_dict(ck.config)
+        try:
+            from minigan.train import load_training_data
+        except ImportError:  # older layouts: the synthetic motions of the run's size
+            from minigan.data.prepare import prepare_synthetic
+
+            dataset = prepare_synthetic(n_per_class=config.n_per_class, progress=progress)
+        else:
+            dataset = load_training_data(config, progress=progress)
+    if [int(a) for a in dataset.actions] != list(ck.data["actions"]):
+        raise CLIError(f"the run was trained on actions {ck.data['actions']}, the data has "
+                       f"{[int(a) for a in dataset.actions]}: pass the run's dataset with --data")
+    if dataset.scaler.to_dict() != ck.data["scaler"]:
+        raise CLIError("the data's scaler differs from the run's (not the dataset it was trained on): pass it with --data")
+    return dataset
+
+
+def _finite_or_none(obj):
+    if isinstance(obj, dict):
+        return {k: _finite_or_none(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_finite_or_none(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def run(args):
+    from minigan.classifier import Classifier, shipped_classifier_path
+    from minigan.evaluate import evaluate_generator, format_table, plot_fid_curves
+    from minigan.train import GANTrainer, load_checkpoint
+    from minigan.train.checkpoint import checkpoint_path
+
+    if args.n_per_class < 2:
+        raise CLIError(f"--n-per-class must be at least 2 (FID needs a covariance), got {args.n_per_class}")
+    ck = load_checkpoint(args.checkpoint)
+    run_dir = checkpoint_path(args.checkpoint).parent
+    classifier = Classifier.load(args.classifier or shipped_classifier_path())
+    dataset = _real_dataset(args, ck, progress=not args.no_progress)
+    generator = GANTrainer.from_checkpoint(ck).G
+    results = evaluate_generator(generator, dataset, classifier, n_per_class=args.n_per_class, seed=args.seed)
+    results["checkpoint"] = {"path": str(checkpoint_path(args.checkpoint)), "epoch": ck.epoch, "iteration": ck.iteration}
+    print(f"{checkpoint_path(args.checkpoint)}: epoch {ck.epoch}, iteration {ck.iteration}")
+    print(format_table(results))
+    out = pathlib.Path(args.json) if args.json else run_dir / "evaluation.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    # Strict JSON has no NaN: an undefined number (the CV of zero-length bones) is written as null.
+    out.write_text(json.dumps(_finite_or_none(results), indent=1, allow_nan=False) + "\n")
+    print(f"wrote {out}")
+    if args.plot:
+        if not (run_dir / "eval.jsonl").is_file():
+            raise CLIError(f"no {run_dir / 'eval.jsonl'} to plot: train with --evaluate-every N")
+        plot_fid_curves(run_dir, run_dir / "fid_curves.png")
+        print(f"wrote {run_dir / 'fid_curves.png'}")
+    return 0

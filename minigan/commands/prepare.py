@@ -1,0 +1,78 @@
+"""`minigan prepare`: build the training cache of TSSI pseudo-images from one data source."""
+import pathlib
+import time
+
+from minigan.cli import CLIError
+
+DEFAULT_OUT = "minigan-data/synthetic.npz"
+
+
+def add_arguments(parser):
+    parser.add_argument("--source", choices=("synthetic", "ntu", "ctrgcn", "stgcn"), default="synthetic",
+                        help="synthetic: the embedded generator (default); ntu: a folder of raw .skeleton "
+                             "files; ctrgcn: an NTU60_*.npz; stgcn: a *_data_joint.npy with --labels")
+    parser.add_argument("--input", type=pathlib.Path, help="the folder (ntu) or file (ctrgcn, stgcn) to read")
+    parser.add_argument("--labels", type=pathlib.Path, help="the label pickle of an st-gcn .npy (stgcn only)")
+    parser.add_argument("--missing-list", type=pathlib.Path,
+                        help="NTU_RGBD_samples_with_missing_skeletons.txt: samples to skip (ntu only)")
+    parser.add_argument("--per-class", type=int, default=200, help="synthetic samples per action (default 200)")
+    parser.add_argument("--order", choices=("tssi", "plain"), default="tssi",
+                        help="joint columns: the TSSI traversal (default) or joints 1..25 (ablation)")
+    parser.add_argument("--no-centre", dest="centre", action="store_false",
+                        help="keep where the actor stood instead of moving the base of the spine to the origin")
+    parser.add_argument("--test-fraction", type=float, default=0.2, help="share of each class held out (default 0.2)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the synthetic data and the split (default 0)")
+    parser.add_argument("--out", type=pathlib.Path, default=None,
+                        help=f"where to write the cache (default {DEFAULT_OUT}, or minigan-data/<source>.npz)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _check_args(args):
+    if args.source == "synthetic":
+        if args.input is not None:
+            raise CLIError("--input is not used with --source synthetic (did you mean --source ntu?)")
+        if args.per_class < 1:
+            raise CLIError(f"--per-class must be at least 1, got {args.per_class}")
+        return
+    if args.input is None:
+        raise CLIError(f"--source {args.source} needs --input PATH")
+    if not args.input.exists():
+        raise FileNotFoundError(f"--input {args.input} does not exist")
+    if args.source == "stgcn" and args.labels is None:
+        raise CLIError("--source stgcn needs --labels PATH (the pickle of sample names and labels)")
+    if args.missing_list is not None and args.source != "ntu":
+        raise CLIError("--missing-list is only used with --source ntu")
+
+
+def run(args):
+    from minigan.data import prepare
+
+    _check_args(args)
+    if not 0.0 <= args.test_fraction < 1.0:
+        raise CLIError(f"--test-fraction must be in [0, 1), got {args.test_fraction}")
+    out = args.out if args.out is not None else pathlib.Path(f"minigan-data/{args.source}.npz")
+    common = dict(seed=args.seed, test_fraction=args.test_fraction, order=args.order, centre=args.centre,
+                  progress=not args.quiet)
+    start = time.perf_counter()
+    if args.source == "synthetic":
+        ds = prepare.prepare_synthetic(n_per_class=args.per_class, **common)
+    elif args.source == "ntu":
+        ds = prepare.prepare_ntu(args.input, missing_list=args.missing_list, **common)
+    elif args.source == "ctrgcn":
+        ds = prepare.prepare_ctrgcn(args.input, **common)
+    else:
+        ds = prepare.prepare_stgcn(args.input, args.labels, **common)
+    path = ds.save(out)
+    elapsed = time.perf_counter() - start
+
+    print(ds.summary())
+    skipped = ds.meta.get("skipped", [])
+    if args.source == "ntu":
+        print(f"read {ds.meta.get('read', len(ds))} file(s), skipped {len(skipped)}")
+        for name, reason in skipped[:20]:
+            print(f"  skipped {name}: {reason}")
+        if len(skipped) > 20:
+            print(f"  ... and {len(skipped) - 20} more (all listed in the cache's meta)")
+    size_mb = path.stat().st_size / 1e6
+    print(f"wrote {path} ({size_mb:.1f} MB) in {elapsed:.1f} s")
+    return 0

@@ -1,0 +1,63 @@
+"""`minigan sample`: generate motions of one action from a trained run and save them."""
+import pathlib
+
+import numpy as np
+
+from minigan.cli import CLIError
+
+
+def add_arguments(parser):
+    parser.add_argument("--checkpoint", required=True, metavar="RUN", help="a run folder (or its checkpoint.npz)")
+    parser.add_argument("--action", required=True, type=int, help="NTU action number, e.g. 23 for hand waving")
+    parser.add_argument("--n", type=int, default=8, help="number of sequences (default: 8)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the latent draws (default: 0)")
+    parser.add_argument("--out", metavar="DIR", help="output folder (default: RUN/generated/A<action>_seed<seed>)")
+    parser.add_argument("--fps", type=int, default=15, help="frame rate of the GIF (default: 15)")
+    parser.add_argument("--no-gif", action="store_true", help="skip the animated GIF (the slowest part)")
+
+
+def class_of_action(codec, action):
+    """The class index of NTU action `action`, or a one-line error listing the trained ones."""
+    hits = np.flatnonzero(codec.actions == int(action))
+    if hits.size == 0:
+        available = ", ".join(f"{a} ({n})" for a, n in zip(codec.actions.tolist(), codec.class_names))
+        raise CLIError(f"action {action} was not trained in this run; available actions: {available}")
+    return int(hits[0])
+
+
+def write_samples(generator, codec, label, n, seed, out, fps=15, gif=True):
+    """Sample `n` sequences of class `label`, write .npy, pose strips and a GIF. Returns the paths."""
+    from minigan import sampling, viz
+
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    seqs = sampling.sample(generator, np.full(n, label, dtype=np.int64), seed=seed, codec=codec)  # (n, 100, 25, 3)
+    stem = f"A{int(codec.actions[label]):03d}"
+    paths = {"sequences": out / f"{stem}_sequences.npy", "strips": out / f"{stem}_poses.png"}
+    np.save(paths["sequences"], seqs)
+    name = codec.class_names[label]
+    viz.plot_pose_strips(seqs, [f"{stem} {name}, sample {i}" for i in range(n)], path=paths["strips"])
+    if gif:
+        paths["gif"] = out / f"{stem}_sample0.gif"
+        viz.save_pose_gif(seqs[0], paths["gif"], fps=fps, title=f"{stem} {name}")
+    return paths
+
+
+def run(args):
+    from minigan.train import load_generator
+    from minigan.train.checkpoint import checkpoint_path
+
+    if args.n < 1:
+        raise CLIError(f"--n must be at least 1, got {args.n}")
+    if args.fps < 1:
+        raise CLIError(f"--fps must be at least 1, got {args.fps}")
+    generator = load_generator(args.checkpoint)  # FileNotFoundError / ValueError: one line from the CLI
+    codec = generator.codec
+    label = class_of_action(codec, args.action)
+    run_dir = checkpoint_path(args.checkpoint).parent
+    out = pathlib.Path(args.out) if args.out else run_dir / "generated" / f"A{args.action:03d}_seed{args.seed}"
+    paths = write_samples(generator, codec, label, args.n, args.seed, out, fps=args.fps, gif=not args.no_gif)
+    print(f"{args.n} sequences of A{args.action:03d} ({codec.class_names[label]}), shape ({args.n}, 100, 25, 3):")
+    for kind, path in paths.items():
+        print(f"  {kind:<10s} {path}")
+    return 0

@@ -1,0 +1,103 @@
+"""`minigan train`: train the conditional DC-GAN from a preset, or continue a run with --resume."""
+import pathlib
+import sys
+
+from minigan.cli import CLIError
+
+
+def add_training_options(parser):
+    """The hyper-parameters every training command accepts; unset ones keep the preset's value."""
+    g = parser.add_argument_group("hyper-parameters (default: the preset's)")
+    g.add_argument("--epochs", type=int, help="number of epochs (on --resume: the new total)")
+    g.add_argument("--batch-size", type=int, help="samples per step")
+    g.add_argument("--lr", type=float, help="Adam learning rate of both networks")
+    g.add_argument("--beta1", type=float, help="Adam beta1 (DC-GAN: 0.5)")
+    g.add_argument("--seed", type=int, help="seed of the run's generator: weights, shuffling and z")
+    g.add_argument("--width", type=int, help="generator width (paper: 512)")
+    g.add_argument("--d-width", type=int, help="discriminator width (paper: 64)")
+    g.add_argument("--dim-z", type=int, help="latent dimension (paper: 100)")
+    g.add_argument("--generator", choices=["upsample", "convtranspose"], help="upsample + conv (paper) or the DC-GAN baseline")
+    g.add_argument("--upsample", choices=["bilinear", "nearest"], help="upsampling mode of the generator")
+    g.add_argument("--n-per-class", type=int, help="synthetic samples per action when no --data is given")
+    g.add_argument("--evaluate-every", type=int, help="run the evaluation every N epochs (0: never)")
+    g.add_argument("--sample-every", type=int, help="write a sample grid every N epochs (0: none; the last epoch always gets one otherwise)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+
+def config_from_args(args, preset):
+    from minigan.train import get_preset
+
+    return get_preset(
+        preset, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, beta1=args.beta1, seed=args.seed,
+        width=args.width, d_width=args.d_width, dim_z=args.dim_z, generator=args.generator,
+        upsample=args.upsample, n_per_class=args.n_per_class, evaluate_every=args.evaluate_every,
+        sample_every=args.sample_every,
+    )
+
+
+def check_positive(args, names):
+    for name in names:
+        value = getattr(args, name, None)
+        if value is not None and value <= 0:
+            raise CLIError(f"--{name.replace('_', '-')} must be positive, got {value}")
+
+
+def run_training(config, out, resume=False, progress=True):
+    """Prepare or load the data, train, print where everything went. Returns the exit status."""
+    from minigan.train import TrainingDiverged, load_training_data, train
+
+    dataset = load_training_data(config, progress=progress)
+    try:
+        result = train(config, dataset, out, resume=resume, progress=progress)
+    except TrainingDiverged as exc:
+        print(f"minigan train: stopped: {exc}", file=sys.stderr)
+        return 1
+    out = pathlib.Path(out)
+    if result.interrupted:
+        print(f"interrupted at epoch {result.epoch + 1}, iteration {result.iteration}; saved {result.checkpoint}")
+        print(f"continue with: minigan train --resume {out}")
+        return 130
+    print(f"trained {result.epoch} epoch{'s' if result.epoch != 1 else ''} ({result.iteration} steps) in {result.seconds:.0f} s")
+    print(f"checkpoint:  {result.checkpoint}")
+    print(f"loss log:    {out / 'losses.csv'}")
+    print(f"curves:      {out / 'loss_curves.png'}")
+    print(f"samples:     {out / 'samples'}/epoch_{result.epoch:03d}.png")
+    return 0
+
+
+def add_arguments(parser):
+    parser.add_argument("--preset", choices=["tiny", "paper"], default="paper",
+                        help="starting hyper-parameters (default: paper; tiny: minutes on 2 CPU cores)")
+    parser.add_argument("--data", metavar="PATH.npz",
+                        help="a dataset from `minigan prepare` (default: the embedded synthetic motions, made in memory)")
+    parser.add_argument("--out", metavar="RUN", help="run folder (default: runs/PRESET)")
+    parser.add_argument("--resume", metavar="RUN", help="continue the run in this folder from its checkpoint")
+    add_training_options(parser)
+
+
+def run(args):
+    from minigan.train import TrainConfig, load_checkpoint
+    from minigan.train.checkpoint import checkpoint_path
+
+    check_positive(args, ["epochs", "batch_size", "lr", "width", "d_width", "dim_z", "n_per_class"])
+    progress = not args.no_progress
+    if args.resume:
+        fixed = [n for n in ("batch_size", "lr", "beta1", "seed", "width", "d_width", "dim_z", "generator", "upsample",
+                             "n_per_class", "evaluate_every", "sample_every") if getattr(args, n) is not None]
+        if fixed or args.out:
+            names = ", ".join("--" + n.replace("_", "-") for n in fixed + (["out"] if args.out else []))
+            raise CLIError(f"a resumed run keeps its settings: only --epochs and --data may be given with --resume, not {names}")
+        ck = load_checkpoint(args.resume)  # FileNotFoundError / ValueError: one line from the CLI
+        config = TrainConfig.from_dict(ck.config).replace(epochs=args.epochs)
+        if args.data:
+            config = config.replace(data=str(pathlib.Path(args.data).resolve()))
+        return run_training(config, args.resume, resume=True, progress=progress)
+    config = config_from_args(args, args.preset)
+    if args.data:
+        if not pathlib.Path(args.data).is_file():
+            raise CLIError(f"no dataset at {args.data}: run `minigan prepare` first")
+        config = config.replace(data=str(pathlib.Path(args.data).resolve()))
+    out = pathlib.Path(args.out or f"runs/{config.preset}")
+    if checkpoint_path(out).exists():
+        raise CLIError(f"{out} already holds a run: continue it with --resume {out}, or choose another --out")
+    return run_training(config, out, progress=progress)

@@ -1,0 +1,207 @@
+"""Evaluating a generator the way the motion-generation field does, beside the same numbers for real data.
+
+For generated samples (`n_per_class` of each class, 250 by default as in the paper's section 3.7):
+
+* FID (equation (2)) on the action classifier's features, against the real *training* split: per
+  class, the class average and the whole dataset (the paper's Figure 5).
+* Recognition accuracy: how often the classifier names the class a sample was generated for.
+* Diversity (200 random pairs) and multimodality (20 pairs per class), mean feature distances.
+* Motion quality of the decoded skeletons: bone-length consistency and joint speeds.
+
+The "real" column computes each number for the real *test* split against the training split:
+FID between two real samples is the floor a perfect generator would reach with this many samples,
+and the test accuracy is the classifier's own ceiling. Every random draw comes from `seed`.
+"""
+import numpy as np
+
+from minigan.metrics import accuracy, diversity, feature_statistics, fid, motion_quality, multimodality
+
+
+def _fid_table(feats, labels, ref_stats, ref_total, classes):
+    """FID of each class of `feats` against the real training statistics, their average, and all together."""
+    per_class = [fid(*feature_statistics(feats[labels == c]), *ref_stats[c]) for c in classes]
+    total = fid(*feature_statistics(feats), *ref_total)
+    return {"per_class": per_class, "average": float(np.mean(per_class)), "total": total}
+
+
+def _summary(feats, labels, predicted, skeletons, ref_stats, ref_total, classes, C, rng, n_div, n_mm):
+    acc, acc_per_class = accuracy(predicted, labels, C)
+    return {
+        "fid": _fid_table(feats, labels, ref_stats, ref_total, classes),
+        "accuracy": {"overall": acc, "per_class": [float(acc_per_class[c]) for c in classes]},
+        "diversity": diversity(feats, n_div, rng),
+        "multimodality": multimodality(feats, labels, n_mm, rng),
+        "motion": motion_quality(skeletons),
+    }
+
+
+class RealReference:
+    """The real data's side of the evaluation, computed once: training-split statistics and the real column.
+
+    `classes` (class indices, default all) restricts everything to those classes.
+    """
+
+    def __init__(self, dataset, classifier, classes=None, seed=0, n_div=200, n_mm=20):
+        classifier.check_dataset(dataset)
+        self.dataset, self.classifier = dataset, classifier
+        self.classes = list(range(dataset.num_classes)) if classes is None else [int(c) for c in classes]
+        bad = [c for c in self.classes if not 0 <= c < dataset.num_classes]
+        if bad:
+            raise ValueError(f"evaluate: class indices {bad} are not in 0..{dataset.num_classes - 1}")
+        self.n_div, self.n_mm = n_div, n_mm
+        keep = np.isin(dataset.labels, self.classes)
+        train_mask, test_mask = keep & dataset.is_train, keep & ~dataset.is_train
+        train_feats = classifier.features(dataset.images[train_mask])  # (n_train, F)
+        train_labels = dataset.labels[train_mask]
+        for c in self.classes:
+            if np.sum(train_labels == c) < 2:
+                raise ValueError(f"evaluate: class {c} has fewer than 2 training samples; FID needs a covariance")
+        self.stats = {c: feature_statistics(train_feats[train_labels == c]) for c in self.classes}
+        self.total = feature_statistics(train_feats)
+        self.real = None
+        test_labels = dataset.labels[test_mask]
+        if all(np.sum(test_labels == c) >= 2 for c in self.classes):
+            images = dataset.images[test_mask]
+            feats = classifier.features(images)
+            self.real = _summary(feats, test_labels, classifier.predict(images), dataset.decode(images),
+                                 self.stats, self.total, self.classes, dataset.num_classes,
+                                 np.random.default_rng(seed), n_div, n_mm)
+            self.real["samples"] = int(test_mask.sum())
+
+    def evaluate(self, generator, n_per_class=250, seed=0):
+        """The generated column for `generator`: a dict like `self.real`."""
+        from minigan.sampling import generate_images
+
+        labels = np.repeat(np.asarray(self.classes, np.int64), n_per_class)  # (K * n,)
+        images = generate_images(generator, labels, seed=seed)  # (K * n, 3, 64, 64)
+        images = np.asarray(images, dtype=self.classifier.dtype)
+        feats = self.classifier.features(images)
+        out = _summary(feats, labels, self.classifier.predict(images), self.dataset.decode(images),
+                       self.stats, self.total, self.classes, self.dataset.num_classes,
+                       np.random.default_rng(seed + 1), self.n_div, self.n_mm)
+        out["samples"] = int(len(labels))
+        return out
+
+
+def evaluate_generator(generator, dataset, classifier, n_per_class=250, seed=0, classes=None, reference=None):
+    """All metrics for `generator` and for real data, as one nested dict (JSON-ready).
+
+    `{"config": ..., "classes": [{"index", "action", "name"}], "generated": {...}, "real": {...}}`, where
+    each side holds `fid` {per_class, average, total}, `accuracy` {overall, per_class}, `diversity`,
+    `multimodality` and `motion` {bone_std_cm, bone_cv, mean_mps, p95_mps}. `real` is None when the
+    dataset has no test split. Pass a `RealReference` to reuse the real side between calls.
+    """
+    ref = reference or RealReference(dataset, classifier, classes, seed)
+    return {
+        "config": {"n_per_class": int(n_per_class), "seed": int(seed), "feature_dim": int(classifier.feature_dim),
+                   "train_samples": int(sum(np.sum(dataset.labels[dataset.is_train] == c) for c in ref.classes))},
+        "classes": [{"index": c, "action": int(dataset.actions[c]), "name": str(dataset.class_names[c])} for c in ref.classes],
+        "generated": ref.evaluate(generator, n_per_class, seed),
+        "real": ref.real,
+    }
+
+
+def flatten_results(results):
+    """The scalar numbers of `evaluate_generator`'s generated side, {name: float}, for `RUN/eval.jsonl`."""
+    gen = results["generated"]
+    flat = {"fid_average": gen["fid"]["average"], "fid_total": gen["fid"]["total"],
+            "accuracy": gen["accuracy"]["overall"], "diversity": gen["diversity"], "multimodality": gen["multimodality"]}
+    for info, value in zip(results["classes"], gen["fid"]["per_class"]):
+        flat[f"fid_A{info['action']:03d}"] = value
+    flat.update({f"motion_{k}": v for k, v in gen["motion"].items()})
+    return flat
+
+
+def evaluator(dataset, classifier, n_per_class=250, seed=0, classes=None):
+    """The training hook: `fn(generator, epoch) -> {name: float}` (see `flatten_results`).
+
+    The real statistics are computed once, here; each call generates and measures `n_per_class`
+    samples per class with the same `seed`, so epochs differ only by the generator's weights.
+    """
+    ref = RealReference(dataset, classifier, classes, seed)
+
+    def evaluate_epoch(generator, epoch):
+        return flatten_results(evaluate_generator(generator, dataset, classifier, n_per_class, seed, reference=ref))
+
+    return evaluate_epoch
+
+
+def _fmt(v):
+    if v is None or (isinstance(v, float) and not np.isfinite(v)):
+        return "-"
+    return f"{v:.4g}"
+
+
+def format_table(results):
+    """Two plain-text tables: per class (FID, accuracy), then the summary with the real data's values."""
+    gen, real = results["generated"], results["real"] or {}
+    rfid = real.get("fid", {})
+    racc = real.get("accuracy", {})
+    lines = [f"{'class':<44s} {'FID gen':>9s} {'FID real':>9s} {'acc gen':>8s} {'acc real':>8s}"]
+    for i, info in enumerate(results["classes"]):
+        label = f"{info['index']:2d} A{info['action']:03d} {info['name']}"[:44]
+        lines.append(f"{label:<44s} {_fmt(gen['fid']['per_class'][i]):>9s} "
+                     f"{_fmt(rfid.get('per_class', [None] * (i + 1))[i]):>9s} "
+                     f"{_fmt(gen['accuracy']['per_class'][i]):>8s} {_fmt(racc.get('per_class', [None] * (i + 1))[i]):>8s}")
+    rows = [
+        ("FID, class average", gen["fid"]["average"], rfid.get("average")),
+        ("FID, whole dataset", gen["fid"]["total"], rfid.get("total")),
+        ("recognition accuracy", gen["accuracy"]["overall"], racc.get("overall")),
+        ("diversity (200 pairs)", gen["diversity"], real.get("diversity")),
+        ("multimodality (20 pairs per class)", gen["multimodality"], real.get("multimodality")),
+        ("bone length std over time (cm)", gen["motion"]["bone_std_cm"], real.get("motion", {}).get("bone_std_cm")),
+        ("bone length coefficient of variation", gen["motion"]["bone_cv"], real.get("motion", {}).get("bone_cv")),
+        ("joint speed, mean (m/s)", gen["motion"]["mean_mps"], real.get("motion", {}).get("mean_mps")),
+        ("joint speed, 95th percentile (m/s)", gen["motion"]["p95_mps"], real.get("motion", {}).get("p95_mps")),
+    ]
+    n_real = real.get("samples")
+    lines += ["", f"{'metric':<44s} {'generated':>10s} {'real':>10s}"]
+    lines += [f"{name:<44s} {_fmt(g):>10s} {_fmt(r):>10s}" for name, g, r in rows]
+    lines.append(f"generated: {gen['samples']} samples ({results['config']['n_per_class']} per class); "
+                 f"real: {n_real if n_real else 'no'} test samples vs {results['config']['train_samples']} training samples")
+    return "\n".join(lines)
+
+
+def plot_fid_curves(records, path=None):
+    """FID against the epoch for each class, the class average and the whole dataset, plus accuracy
+    (the paper's Figure 5). `records`: the list of `read_eval_log` or a run folder / eval.jsonl path.
+    Returns the Figure (saved to `path` when given).
+    """
+    import pathlib
+
+    import matplotlib
+
+    if path is not None:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    from minigan.skeleton import action_name
+    from minigan.train.logs import read_eval_log
+
+    if not isinstance(records, list):
+        p = pathlib.Path(records)
+        records = read_eval_log(p / "eval.jsonl" if p.is_dir() else p)
+    if not records:
+        raise ValueError("plot_fid_curves: no evaluations recorded (train with evaluate_every > 0)")
+    epochs = [r["epoch"] for r in records]
+    class_keys = sorted(k for k in records[0] if k.startswith("fid_A"))
+    panels = [(k, f"A{k[5:]} {action_name(int(k[5:]))}"[:28]) for k in class_keys]
+    panels += [("fid_average", "class average"), ("fid_total", "whole dataset"), ("accuracy", "recognition accuracy")]
+    cols = 4
+    rows = -(-len(panels) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.4 * rows), squeeze=False)
+    for ax, (key, title) in zip(axes.flat, panels):
+        ax.plot(epochs, [r.get(key, np.nan) for r in records], marker="o", color="tab:red" if key == "accuracy" else "tab:blue")
+        ax.set_title(title, fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.set_xlabel("epoch", fontsize=8)
+        if key == "accuracy":
+            ax.set_ylim(0, 1)
+    for ax in list(axes.flat)[len(panels):]:
+        ax.axis("off")
+    fig.suptitle("FID on the classifier's features during training")
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+    return fig

@@ -1,0 +1,182 @@
+"""The paper's conditional generator (Xi et al. 2020, Appendix A) and its deconvolution baseline.
+
+    z (N, dim_z) ++ one_hot(label) (N, C)  ->  1x1 conv to 16*width channels  ->  (N, width, 4, 4)
+    -> four blocks that double the resolution  ->  tanh image (N, 3, 64, 64)
+
+`Generator` doubles with `Upsample(x2) -> ReflectionPad2d(1) -> Conv2d(3x3)` (the paper's
+"UpscalingTwo", which avoids the checkerboard artefacts of strided deconvolution);
+`ConvTransposeGenerator` doubles with `ConvTranspose2d(4, stride 2, padding 1)`, the original
+DC-GAN layer that the paper compares against (section 4.3). Blocks 1-3 end in BatchNorm2d + ReLU
+and halve the channels (width -> width/2 -> width/4 -> width/8); block 4 maps to 3 channels + Tanh.
+
+State-dict keys: `project.weight`, then `blocks.<b>.<layer>.<name>` (b = 0..3), the same tree as
+a torch module with children `project` (nn.Conv2d), `reshape` and `blocks` (nn.Sequential of
+nn.Sequential), so `torch_model.load_state_dict({k: torch.from_numpy(v) ...})` works unchanged.
+"""
+import functools
+
+import numpy as np
+
+from ..nn import (
+    BatchNorm2d,
+    Conv2d,
+    ConvTranspose2d,
+    Module,
+    ReflectionPad2d,
+    ReLU,
+    Reshape,
+    Sequential,
+    Tanh,
+    Upsample,
+    check_input,
+)
+from .init import dcgan_init
+
+IMAGE_CHANNELS = 3
+IMAGE_SIZE = 64
+
+
+def check_labels(model, labels, num_classes, n):
+    """Integer class indices (n,) in [0, num_classes), returned as intp; a ValueError naming `model` otherwise."""
+    name = type(model).__name__
+    labels = np.asarray(labels)
+    if labels.ndim != 1 or labels.shape[0] != n:
+        raise ValueError(f"{name}: expected labels of shape ({n},) (one class index per sample), got shape {labels.shape}")
+    if not np.issubdtype(labels.dtype, np.integer):
+        raise ValueError(f"{name}: labels must be integer class indices, got dtype {labels.dtype}")
+    if n and (labels.min() < 0 or labels.max() >= num_classes):
+        raise ValueError(
+            f"{name}: labels must lie in [0, {num_classes}), got values in [{labels.min()}, {labels.max()}]"
+        )
+    return labels.astype(np.intp)
+
+
+def _check_sizes(name, dim_z, num_classes, width):
+    for arg, value, low in (("dim_z", dim_z, 1), ("num_classes", num_classes, 1), ("width", width, 8)):
+        if not isinstance(value, (int, np.integer)) or value < low:
+            raise ValueError(f"{name}: {arg} must be an integer >= {low}, got {value!r}")
+    if width % 8:
+        raise ValueError(f"{name}: width must be a multiple of 8 (it is halved three times), got {width}")
+
+
+def upsample_block(in_channels, out_channels, last, *, mode, rng, dtype):
+    """Upsample(x2) -> ReflectionPad2d(1) -> Conv2d(3x3, no bias) -> BatchNorm2d + ReLU, or Tanh when `last`."""
+    layers = [
+        Upsample(scale_factor=2, mode=mode),  # (N, c, 2s, 2s)
+        ReflectionPad2d(1),  # (N, c, 2s + 2, 2s + 2)
+        Conv2d(in_channels, out_channels, 3, bias=False, rng=rng, dtype=dtype),  # (N, c', 2s, 2s)
+    ]
+    layers += [Tanh()] if last else [BatchNorm2d(out_channels, dtype=dtype), ReLU()]
+    return Sequential(*layers)
+
+
+def deconv_block(in_channels, out_channels, last, *, rng, dtype):
+    """ConvTranspose2d(4, stride 2, padding 1, no bias) -> BatchNorm2d + ReLU, or Tanh when `last`."""
+    layers = [ConvTranspose2d(in_channels, out_channels, 4, 2, 1, bias=False, rng=rng, dtype=dtype)]  # (N, c', 2s, 2s)
+    layers += [Tanh()] if last else [BatchNorm2d(out_channels, dtype=dtype), ReLU()]
+    return Sequential(*layers)
+
+
+class _ConditionalGenerator(Module):
+    """Shared input handling of both generators: one-hot, concat, 1x1 projection, reshape, blocks.
+
+    Shapes:
+        z (N, dim_z), labels (N,) int in [0, num_classes) -> images (N, 3, 64, 64) in (-1, 1)
+        resolution 4 -> 8 -> 16 -> 32 -> 64, channels width -> width/2 -> width/4 -> width/8 -> 3
+    """
+
+    def __init__(self, dim_z, num_classes, width, make_block, rng, dtype):
+        super().__init__()
+        _check_sizes(type(self).__name__, dim_z, num_classes, width)
+        rng = np.random.default_rng(0) if rng is None else rng
+        self.dim_z, self.num_classes, self.width = int(dim_z), int(num_classes), int(width)
+        # A 1x1 conv on a 1x1 map is a linear layer; a conv keeps torch's weight shape (16w, dim_z + C, 1, 1).
+        self.project = Conv2d(self.dim_z + self.num_classes, 16 * self.width, 1, bias=False, rng=rng, dtype=dtype)
+        self.reshape = Reshape(self.width, 4, 4)
+        channels = [self.width, self.width // 2, self.width // 4, self.width // 8, IMAGE_CHANNELS]
+        self.blocks = Sequential(
+            *[make_block(channels[i], channels[i + 1], i == 3, rng=rng, dtype=dtype) for i in range(4)]
+        )
+        # Decoding images to skeletons (an object with `decode(images)`); set by the training code.
+        self.codec = None
+        dcgan_init(self, rng)
+
+    @property
+    def dtype(self):
+        return self.project.weight.data.dtype
+
+    @property
+    def config(self):
+        """The constructor arguments, to rebuild the model from a checkpoint."""
+        return {"dim_z": self.dim_z, "num_classes": self.num_classes, "width": self.width}
+
+    def one_hot(self, labels):
+        """(N,) class indices -> (N, num_classes) one-hot rows in the parameters' dtype."""
+        out = np.zeros((len(labels), self.num_classes), dtype=self.dtype)
+        out[np.arange(len(labels)), labels] = 1
+        return out
+
+    def forward(self, z, labels):
+        check_input(self, z, ndim=2, dtype=self.dtype, name="z")
+        if z.shape[1] != self.dim_z:
+            raise ValueError(f"{type(self).__name__}: expected z of shape (N, {self.dim_z}), got shape {z.shape}")
+        N = z.shape[0]
+        labels = check_labels(self, labels, self.num_classes, N)
+        h = np.concatenate([z, self.one_hot(labels)], axis=1)  # (N, dim_z + C)
+        h = self.project(h.reshape(N, -1, 1, 1))  # (N, 16 * width, 1, 1)
+        h = self.reshape(h)  # (N, width, 4, 4)
+        out = self.blocks(h)  # (N, 3, 64, 64)
+        self._keep_cache(out.shape)
+        return out
+
+    def backward(self, dout):
+        """dL/d(images) (N, 3, 64, 64) -> dL/dz (N, dim_z); parameter gradients accumulate."""
+        out_shape = self._take_cache()
+        if not isinstance(dout, np.ndarray) or dout.shape != out_shape:
+            raise ValueError(
+                f"{type(self).__name__}.backward: expected dout of shape {out_shape}, got {np.shape(dout)}"
+            )
+        dh = self.blocks.backward(dout)  # (N, width, 4, 4)
+        dh = self.reshape.backward(dh)  # (N, 16 * width, 1, 1)
+        dh = self.project.backward(dh)  # (N, dim_z + C, 1, 1)
+        # The one-hot part is a constant input: its gradient is dropped.
+        return np.ascontiguousarray(dh[:, : self.dim_z, 0, 0])  # (N, dim_z)
+
+    def extra_repr(self):
+        return f"dim_z={self.dim_z}, num_classes={self.num_classes}, width={self.width}"
+
+
+class Generator(_ConditionalGenerator):
+    """The paper's generator: each block is Upsample(x2) -> ReflectionPad2d(1) -> Conv2d(3x3, no bias).
+
+    `upsample` is the Upsample mode, "bilinear" (the paper) or "nearest". With the defaults
+    (dim_z=100, num_classes=60, width=512) it has 2,861,632 parameters. Weights are DC-GAN's
+    initialisation (`dcgan_init`) drawn from `rng` (default `np.random.default_rng(0)`).
+
+    Shapes:
+        z (N, dim_z), labels (N,) -> images (N, 3, 64, 64); block b: (N, c, s, s) -> (N, c', 2s, 2s)
+    """
+
+    def __init__(self, dim_z=100, num_classes=60, width=512, upsample="bilinear", *, rng=None, dtype=np.float32):
+        if upsample not in ("bilinear", "nearest"):
+            raise ValueError(f"Generator: upsample must be 'bilinear' or 'nearest', got {upsample!r}")
+        super().__init__(dim_z, num_classes, width, functools.partial(upsample_block, mode=upsample), rng, dtype)
+        self.upsample = upsample
+
+    @property
+    def config(self):
+        return {**super().config, "upsample": self.upsample}
+
+
+class ConvTransposeGenerator(_ConditionalGenerator):
+    """The DC-GAN baseline of section 4.3: each block is ConvTranspose2d(4, stride 2, padding 1, no bias).
+
+    Same interface, projection and BatchNorm/ReLU/Tanh as `Generator`; only the upsampling differs
+    (a strided deconvolution, which produces checkerboard artefacts).
+
+    Shapes:
+        z (N, dim_z), labels (N,) -> images (N, 3, 64, 64); H' = (H - 1) * 2 - 2 * 1 + 4 = 2H
+    """
+
+    def __init__(self, dim_z=100, num_classes=60, width=512, *, rng=None, dtype=np.float32):
+        super().__init__(dim_z, num_classes, width, deconv_block, rng, dtype)

@@ -1,0 +1,111 @@
+"""Drawing motions from a trained generator: images, decoded skeletons and latent interpolation.
+
+    z ~ N(0, I) (N, dim_z), labels (N,) -> G(z, labels) (N, 3, 64, 64) -> codec.decode -> (N, 100, 25, 3) metres
+
+The generator runs in eval mode (BatchNorm uses its running statistics, so a sample does not
+depend on the rest of its batch) and every module gets its previous mode back afterwards.
+`codec` is anything with `decode(images) -> (N, 100, 25, 3)`, for example the PseudoImageDataset the
+model was trained on; by default the one attached to the generator as `generator.codec`.
+"""
+import numpy as np
+
+DEFAULT_BATCH_SIZE = 256
+
+
+def _latent(generator, n, z, seed, func):
+    """z as given (checked against dim_z), or n draws from N(0, 1) with `np.random.default_rng(seed)`."""
+    if z is None:
+        z = np.random.default_rng(seed).standard_normal((n, generator.dim_z))  # (N, dim_z)
+    z = np.asarray(z, dtype=generator.dtype)
+    if z.shape != (n, generator.dim_z):
+        raise ValueError(f"{func}: expected z of shape ({n}, {generator.dim_z}) (one row per label), got {z.shape}")
+    return z
+
+
+def generate_images(generator, labels, z=None, seed=0, batch_size=DEFAULT_BATCH_SIZE):
+    """Generated pseudo-images for `labels`, in eval mode, `batch_size` samples per forward pass.
+
+    Shapes:
+        labels (N,) int, z (N, dim_z) or None -> images (N, 3, 64, 64) in (-1, 1)
+    """
+    labels = np.asarray(labels)
+    if labels.ndim != 1:
+        raise ValueError(f"generate_images: expected labels of shape (N,), got shape {labels.shape}")
+    z = _latent(generator, len(labels), z, seed, "generate_images")
+    # Remember each module's own flag, so a partly frozen model comes back exactly as it was.
+    modes = [(m, m.training) for m in generator.modules()]
+    generator.eval()
+    try:
+        chunks = [
+            generator(z[i : i + batch_size], labels[i : i + batch_size])  # (B, 3, 64, 64)
+            for i in range(0, len(labels), batch_size)
+        ]
+    finally:
+        # Parents come before their children in modules(), so each child's own flag is set last.
+        for m, mode in modes:
+            m.train(mode)
+    if not chunks:
+        return np.zeros((0, 3, 64, 64), dtype=generator.dtype)
+    return np.concatenate(chunks, axis=0)  # (N, 3, 64, 64)
+
+
+def _codec(generator, codec, func):
+    codec = getattr(generator, "codec", None) if codec is None else codec
+    if codec is None or not hasattr(codec, "decode"):
+        raise ValueError(
+            f"{func}: no codec to decode images into skeletons: pass codec= (an object with "
+            f"decode(images), e.g. the PseudoImageDataset the model was trained on) or set generator.codec"
+        )
+    return codec
+
+
+def sample(generator, labels, z=None, seed=0, codec=None, batch_size=DEFAULT_BATCH_SIZE):
+    """Generated skeleton sequences for `labels` (0-based class indices), decoded by `codec`.
+
+    Shapes:
+        labels (N,), z (N, dim_z) or None -> (N, 100, 25, 3) float32, metres (frames, joints, xyz)
+    """
+    codec = _codec(generator, codec, "sample")  # fail before the forward pass, not after
+    images = generate_images(generator, labels, z=z, seed=seed, batch_size=batch_size)  # (N, 3, 64, 64)
+    return np.asarray(codec.decode(images), dtype=np.float32)  # (N, 100, 25, 3)
+
+
+def interpolation_latents(generator, dim, values, base_z=None, seed=0):
+    """`base_z` repeated once per value, with coordinate `dim` set to each value (paper section 4.6).
+
+    Shapes:
+        base_z (dim_z,) or None (drawn from N(0, 1) with `seed`), values (V,) -> z (V, dim_z)
+    """
+    if not 0 <= int(dim) < generator.dim_z:
+        raise ValueError(f"interpolate_latent: dim must lie in [0, {generator.dim_z}), got {dim}")
+    values = np.asarray(values, dtype=np.float64).reshape(-1)  # (V,)
+    if base_z is None:
+        base_z = np.random.default_rng(seed).standard_normal(generator.dim_z)
+    base_z = np.asarray(base_z, dtype=np.float64)
+    if base_z.shape != (generator.dim_z,):
+        raise ValueError(f"interpolate_latent: expected base_z of shape ({generator.dim_z},), got {base_z.shape}")
+    z = np.tile(base_z, (len(values), 1))  # (V, dim_z)
+    z[:, int(dim)] = values
+    return z
+
+
+def interpolate_latent(generator, label, dim, values=np.linspace(-1, 1, 5), base_z=None, seed=0, codec=None):
+    """One class, one latent coordinate swept over `values`, all other coordinates fixed (Figure 13).
+
+    Shapes:
+        label int, values (V,) -> (V, 100, 25, 3) float32 metres, one sequence per value
+    """
+    z = interpolation_latents(generator, dim, values, base_z=base_z, seed=seed)  # (V, dim_z)
+    labels = np.full(len(z), int(label), dtype=np.int64)  # (V,)
+    return sample(generator, labels, z=z, codec=codec)
+
+
+def plot_latent_interpolation(generator, label, dim, values=np.linspace(-1, 1, 5), base_z=None, seed=0,
+                              codec=None, **strip_kwargs):
+    """A matplotlib Figure of `interpolate_latent`: one pose strip per value, titled with z[dim]."""
+    from . import viz  # matplotlib only when plotting
+
+    values = np.asarray(values, dtype=np.float64).reshape(-1)
+    seqs = interpolate_latent(generator, label, dim, values=values, base_z=base_z, seed=seed, codec=codec)
+    titles = [f"z[{int(dim)}] = {v:+.2f}" for v in values]
+    return viz.plot_pose_strips(seqs, titles, **strip_kwargs)

@@ -1,0 +1,138 @@
+"""Checkpoints: one `.npz` file holding everything a run needs to continue or to be sampled from.
+
+Keys are flat so that `np.savez` stores them without pickling:
+
+    G/<name>, D/<name>          the two state dicts (torch's names)
+    opt_g/<key>, opt_d/<key>    the two Adam states (moments, step, hyper-parameters)
+    rng                         JSON of the run generator's `bit_generator.state`
+    epoch, iteration            completed epochs and completed steps
+    epoch_order, epoch_batch    the current epoch's shuffled order and next batch (mid-epoch stops)
+    config                      JSON of the `TrainConfig`
+    data                        JSON of the decoding information: scaler, joint order, centring,
+                                the NTU action number and name of each class index
+
+The file is written to a temporary name in the same folder and renamed with `os.replace`, which is
+atomic: a crash or Ctrl-C while writing leaves the previous checkpoint as it was.
+"""
+import dataclasses
+import json
+import os
+import pathlib
+import tempfile
+
+import numpy as np
+
+FORMAT = "minigan-checkpoint/1"
+FILENAME = "checkpoint.npz"
+
+
+@dataclasses.dataclass
+class Checkpoint:
+    generator: dict
+    discriminator: dict
+    opt_g: dict
+    opt_d: dict
+    rng_state: dict
+    epoch: int
+    iteration: int
+    config: dict
+    data: dict
+    epoch_order: np.ndarray = None  # None: the checkpoint is at an epoch boundary
+    epoch_batch: int = 0
+
+
+def checkpoint_path(run):
+    """A run folder or a checkpoint file -> the checkpoint file's path."""
+    run = pathlib.Path(run)
+    return run if run.suffix == ".npz" else run / FILENAME
+
+
+def codec_info(dataset):
+    """What `decode` needs, as JSON-ready values: scaler, joint order, centring, actions, class names."""
+    return {
+        "scaler": dataset.scaler.to_dict(),
+        "order": str(dataset.order),
+        "centre": bool(getattr(dataset, "centre", True)),
+        "actions": [int(a) for a in dataset.actions],
+        "class_names": [str(n) for n in dataset.class_names],
+    }
+
+
+def codec_from_info(info):
+    """An empty `PseudoImageDataset` carrying the decoding information: `.decode`, `.actions`, ..."""
+    from minigan.data import tssi
+    from minigan.data.dataset import PseudoImageDataset
+
+    return PseudoImageDataset(
+        images=np.zeros((0, 3, tssi.SIZE, tssi.SIZE), np.float32), labels=np.zeros(0, np.int64),
+        actions=np.asarray(info["actions"], np.int64), class_names=list(info["class_names"]),
+        is_train=np.zeros(0, bool), scaler=tssi.Scaler.from_dict(info["scaler"]), order=info["order"],
+        centre=bool(info.get("centre", True)),
+    )
+
+
+def write_npz_atomic(path, arrays):
+    """`np.savez(path, **arrays)` through a temporary file in the same folder and `os.replace`."""
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **arrays)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        # Whatever went wrong (a full disk, Ctrl-C), the old file stays and no partial one is left.
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def save_checkpoint(path, ckpt):
+    """Write `ckpt` (a `Checkpoint`) to `path` atomically; returns the path."""
+    arrays = {"format": np.array(FORMAT)}
+    for prefix, state in (("G", ckpt.generator), ("D", ckpt.discriminator), ("opt_g", ckpt.opt_g), ("opt_d", ckpt.opt_d)):
+        for key, value in state.items():
+            arrays[f"{prefix}/{key}"] = np.asarray(value)
+    arrays["rng"] = np.array(json.dumps(ckpt.rng_state))
+    arrays["epoch"] = np.array(int(ckpt.epoch))
+    arrays["iteration"] = np.array(int(ckpt.iteration))
+    if ckpt.epoch_order is not None:
+        arrays["epoch_order"] = np.asarray(ckpt.epoch_order, np.int64)
+    arrays["epoch_batch"] = np.array(int(ckpt.epoch_batch))
+    arrays["config"] = np.array(json.dumps(ckpt.config))
+    arrays["data"] = np.array(json.dumps(ckpt.data))
+    return write_npz_atomic(checkpoint_path(path), arrays)
+
+
+def _unflatten(arrays, prefix, scalars=False):
+    """The entries under `prefix/`, without it; `scalars`: 0-d arrays back to Python numbers."""
+    start = prefix + "/"
+    out = {}
+    for key, value in arrays.items():
+        if key.startswith(start):
+            out[key[len(start):]] = value.item() if scalars and value.ndim == 0 else value
+    return out
+
+
+def load_checkpoint(path):
+    """Read a checkpoint written by `save_checkpoint`; `path` is the file or its run folder."""
+    path = checkpoint_path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no checkpoint at {path}")
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            arrays = {k: f[k] for k in f.files}
+    except Exception as exc:  # not a zip, truncated: one line for the user
+        raise ValueError(f"{path} is not a minigan checkpoint ({type(exc).__name__}: {exc})") from None
+    if str(arrays.get("format", "")) != FORMAT:
+        raise ValueError(f"{path} is not a minigan checkpoint (no '{FORMAT}' marker)")
+    return Checkpoint(
+        generator=_unflatten(arrays, "G"), discriminator=_unflatten(arrays, "D"),
+        opt_g=_unflatten(arrays, "opt_g", True), opt_d=_unflatten(arrays, "opt_d", True),
+        rng_state=json.loads(str(arrays["rng"])), epoch=int(arrays["epoch"]), iteration=int(arrays["iteration"]),
+        config=json.loads(str(arrays["config"])), data=json.loads(str(arrays["data"])),
+        epoch_order=arrays.get("epoch_order"), epoch_batch=int(arrays["epoch_batch"]),
+    )

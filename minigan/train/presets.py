@@ -1,0 +1,87 @@
+"""Training configurations: the paper's setting and a tiny one that trains on two CPU cores in minutes.
+
+A `TrainConfig` holds every number a run depends on. It is saved in each checkpoint (as JSON), so
+`--resume` and `minigan sample` rebuild exactly the models that were trained.
+"""
+import dataclasses
+
+GENERATORS = ("upsample", "convtranspose")
+
+
+@dataclasses.dataclass
+class TrainConfig:
+    """Hyper-parameters of one run (paper section 3.5 and Appendix A for the defaults).
+
+    `width` is the generator's widest layer (512 in the paper: 512 -> 256 -> 128 -> 64 -> 3);
+    `d_width` the discriminator's first layer (64 in the paper: 64 -> 128 -> 256 -> 512 -> 1).
+    `n_per_class` and `data_seed` only matter when `data` is empty: the embedded synthetic motions
+    are then generated in memory, `n_per_class` per action, and regenerated identically on resume.
+    """
+
+    preset: str = "paper"
+    dim_z: int = 100
+    width: int = 512
+    d_width: int = 64
+    generator: str = "upsample"  # "convtranspose": the DC-GAN baseline of section 4.3
+    upsample: str = "bilinear"
+    batch_size: int = 64
+    lr: float = 2e-4
+    beta1: float = 0.5
+    beta2: float = 0.999
+    epochs: int = 200
+    seed: int = 0
+    data: str = ""  # a prepared `.npz` dataset; "" for the embedded synthetic motions
+    n_per_class: int = 200
+    data_seed: int = 0
+    evaluate_every: int = 0  # 0: no evaluation; the paper computes FID every 50 epochs
+    sample_every: int = 1  # epochs between sample grids (0: none); the last epoch always gets one
+    dtype: str = "float32"
+
+    def __post_init__(self):
+        for name in ("dim_z", "width", "d_width", "batch_size", "epochs", "n_per_class"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"TrainConfig: {name} must be at least 1, got {getattr(self, name)}")
+        if self.batch_size < 2:
+            raise ValueError(f"TrainConfig: batch_size must be at least 2 (BatchNorm needs more than one sample), got {self.batch_size}")
+        if self.width < 8:
+            raise ValueError(f"TrainConfig: width must be at least 8 (it is halved three times), got {self.width}")
+        if not self.lr > 0:
+            raise ValueError(f"TrainConfig: lr must be positive, got {self.lr}")
+        if self.generator not in GENERATORS:
+            raise ValueError(f"TrainConfig: generator must be one of {GENERATORS}, got {self.generator!r}")
+        if self.upsample not in ("bilinear", "nearest"):
+            raise ValueError(f"TrainConfig: upsample must be 'bilinear' or 'nearest', got {self.upsample!r}")
+        if self.dtype not in ("float32", "float64"):
+            raise ValueError(f"TrainConfig: dtype must be 'float32' or 'float64', got {self.dtype!r}")
+        if self.sample_every < 0:
+            raise ValueError(f"TrainConfig: sample_every must be 0 (off) or positive, got {self.sample_every}")
+        if self.evaluate_every < 0:
+            raise ValueError(f"TrainConfig: evaluate_every must be 0 (off) or positive, got {self.evaluate_every}")
+
+    def to_dict(self):
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d):
+        known = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: v for k, v in d.items() if k in known})
+
+    def replace(self, **changes):
+        """A copy with `changes` applied; None values are ignored (unset command-line options)."""
+        return dataclasses.replace(self, **{k: v for k, v in changes.items() if v is not None})
+
+
+PRESETS = {
+    # Appendix A and section 3.5: 2.86 M + 2.83 M parameters, batch 64, Adam 2e-4, 200 epochs.
+    "paper": TrainConfig(preset="paper"),
+    # The embedded synthetic motions on 2 CPU cores, data preparation included, in under 10 minutes.
+    "tiny": TrainConfig(preset="tiny", dim_z=32, width=64, d_width=16, batch_size=64, epochs=30,
+                        n_per_class=100),
+}
+
+
+def get_preset(name, **overrides):
+    """The named preset (`"paper"` or `"tiny"`) with `overrides` applied (None values ignored)."""
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}: choose one of {sorted(PRESETS)}")
+    return PRESETS[name].replace(**overrides)

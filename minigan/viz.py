@@ -1,0 +1,206 @@
+"""Pictures of skeleton sequences and pseudo-images (the paper's Figures 3 and 7).
+
+Figures are built with `matplotlib.figure.Figure` and the Agg canvas directly, never through pyplot,
+so nothing needs a display and no figure stays open in a global registry. Each function returns the
+Figure (a notebook shows it) and writes it when given `path`.
+"""
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure, SubFigure
+
+from minigan.skeleton import BONES, NUM_JOINTS
+
+# Joints of the left side (0-based): arm, hand and leg; the right side likewise. The rest is the trunk.
+LEFT = frozenset([4, 5, 6, 7, 21, 22, 12, 13, 14, 15])
+RIGHT = frozenset([8, 9, 10, 11, 23, 24, 16, 17, 18, 19])
+COLOURS = {"left": "tab:red", "right": "tab:blue", "trunk": "0.25"}
+
+
+def _side(joint):
+    return "left" if joint in LEFT else "right" if joint in RIGHT else "trunk"
+
+
+def _new_figure(figsize):
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)  # attach a canvas so the figure can be drawn and saved headless
+    return fig
+
+
+def _save(fig, path, dpi=100):
+    if path is not None:
+        fig.savefig(path, dpi=dpi)
+    return fig
+
+
+def _check_seq(seq, name):
+    seq = np.asarray(seq, dtype=np.float64)
+    if seq.ndim != 3 or seq.shape[1:] != (NUM_JOINTS, 3) or len(seq) == 0:
+        raise ValueError(f"{name}: expected a skeleton sequence of shape (T, 25, 3), got {np.shape(seq)}")
+    return seq
+
+
+def _strip_frames(seq, n_poses):
+    return np.linspace(0, len(seq) - 1, min(n_poses, len(seq))).round().astype(int)
+
+
+def _draw_pose_3d(ax, pose, centre, half):
+    """One `(25, 3)` pose on a 3D axes: a cube of half-width `half` metres around `centre`, y up."""
+    for child, parent in BONES:
+        xs, ys, zs = pose[[child, parent]].T
+        # Matplotlib draws its third axis upwards: plot (x, z, y) so that the body's y is up.
+        ax.plot(xs, zs, ys, color=COLOURS[_side(int(child))], lw=1.5)
+    ax.scatter(pose[:, 0], pose[:, 2], pose[:, 1], s=2, color="k", depthshade=False)
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[2] - half, centre[2] + half)
+    ax.set_zlim(centre[1] - half, centre[1] + half)
+    ax.set_box_aspect((1, 1, 1), zoom=1.3)  # equal metres on every axis; zoom trims the 3D margin
+    ax.set_proj_type("ortho")
+    ax.view_init(elev=10, azim=-80)
+    ax.set_axis_off()
+
+
+def _draw_strip(fig, seq, n_poses, title):
+    """`n_poses` evenly spaced frames, one 3D axes each, all at the same scale, in one row of `fig`."""
+    frames = _strip_frames(seq, n_poses)
+    poses = seq[frames]  # (P, 25, 3)
+    # Each pose is framed around its own root in x and z (so a walk stays in view) and shares y.
+    centres = poses.mean(axis=1)  # (P, 3)
+    centres[:, 1] = (poses[..., 1].min() + poses[..., 1].max()) / 2
+    half = max(np.abs(poses - centres[:, None, :]).max(), 0.1) * 1.05
+    axes = [fig.add_subplot(1, len(frames), i + 1, projection="3d") for i in range(len(frames))]
+    for ax, pose, c, t in zip(axes, poses, centres, frames):
+        _draw_pose_3d(ax, pose, c, half)
+        ax.set_title(f"t={t}", fontsize=7, y=1.0)
+    fig.subplots_adjust(left=0, right=1, bottom=0, top=0.85, wspace=0)
+    if title is not None:
+        fig.suptitle(title, fontsize=9)
+
+
+def _draw_strip_2d(ax, seq, n_poses, title):
+    """The same strip on a 2D axes: front view (x right, y up), poses side by side."""
+    frames = _strip_frames(seq, n_poses)
+    poses = seq[frames][..., :2] - seq[frames, :1, :2] * np.array([1.0, 0.0])  # (P, 25, 2)
+    step = np.ptp(poses[..., 0]) + 0.3
+    for i, pose in enumerate(poses):
+        for child, parent in BONES:
+            xs, ys = pose[[child, parent]].T
+            ax.plot(xs + i * step, ys, color=COLOURS[_side(int(child))], lw=1.5)
+    ax.set_aspect("equal")
+    ax.set_axis_off()
+    if title is not None:
+        ax.set_title(title, fontsize=9)
+
+
+def plot_pose_strip(seq, n_poses=8, ax_or_fig=None, title=None, path=None):
+    """A `(T, 25, 3)` sequence as a strip of `n_poses` 3D poses, left limbs red, right limbs blue.
+
+    `ax_or_fig`: None for a new figure, a Figure or SubFigure to fill with one 3D axes per pose, or a
+    2D Axes to draw the strip into as a front view.
+    """
+    seq = _check_seq(seq, "plot_pose_strip")
+    if n_poses < 1:
+        raise ValueError(f"plot_pose_strip: n_poses must be at least 1, got {n_poses}")
+    if ax_or_fig is None:
+        ax_or_fig = _new_figure((1.3 * min(n_poses, len(seq)), 2.4))
+    if isinstance(ax_or_fig, (Figure, SubFigure)):
+        _draw_strip(ax_or_fig, seq, n_poses, title)
+        fig = ax_or_fig
+    elif hasattr(ax_or_fig, "plot") and getattr(ax_or_fig, "name", None) != "3d":
+        _draw_strip_2d(ax_or_fig, seq, n_poses, title)
+        fig = ax_or_fig.get_figure()
+    else:
+        raise ValueError("plot_pose_strip: ax_or_fig must be None, a Figure/SubFigure or a 2D Axes")
+    return _save(fig.get_figure(root=True) if isinstance(fig, SubFigure) else fig, path)
+
+
+def plot_pose_strips(seqs, titles=None, n_poses=8, path=None):
+    """Several sequences, one strip a row (for example generated above real)."""
+    seqs = [_check_seq(s, "plot_pose_strips") for s in seqs]
+    if not seqs:
+        raise ValueError("plot_pose_strips: expected at least one sequence")
+    titles = [None] * len(seqs) if titles is None else list(titles)
+    if len(titles) != len(seqs):
+        raise ValueError(f"plot_pose_strips: {len(seqs)} sequences but {len(titles)} titles")
+    fig = _new_figure((1.3 * n_poses, 2.4 * len(seqs)))
+    rows = fig.subfigures(len(seqs), 1, squeeze=False)[:, 0]
+    for row, seq, title in zip(rows, seqs, titles):
+        _draw_strip(row, seq, n_poses, title)
+    return _save(fig, path)
+
+
+def save_pose_gif(seq, path, fps=15, title=None):
+    """An animated GIF of the sequence, one frame per time step (matplotlib's PillowWriter)."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    seq = _check_seq(seq, "save_pose_gif")
+    fig = _new_figure((3.0, 3.0))
+    ax = fig.add_subplot(projection="3d")
+    lo, hi = seq.reshape(-1, 3).min(axis=0), seq.reshape(-1, 3).max(axis=0)
+    mid, half = (lo + hi) / 2, max(np.max(hi - lo) / 2, 0.1)
+    lines = [ax.plot([], [], [], color=COLOURS[_side(int(c))], lw=2)[0] for c, _ in BONES]
+    ax.set_xlim(mid[0] - half, mid[0] + half)
+    ax.set_ylim(mid[2] - half, mid[2] + half)
+    ax.set_zlim(mid[1] - half, mid[1] + half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.view_init(elev=10, azim=-80)
+    ax.set_axis_off()
+    if title:
+        ax.set_title(title, fontsize=9)
+
+    def draw(t):
+        for line, (child, parent) in zip(lines, BONES):
+            xs, ys, zs = seq[t, [child, parent]].T
+            line.set_data_3d(xs, zs, ys)
+        return lines
+
+    FuncAnimation(fig, draw, frames=len(seq), blit=False).save(path, writer=PillowWriter(fps=fps), dpi=60)
+    return fig
+
+
+def _image_rgb(img):
+    """A `(3, H, W)` image in [-1, 1] or a `(T, J, 3)` array -> `(H, W, 3)` RGB in [0, 1]."""
+    img = np.asarray(img, dtype=np.float64)
+    if img.ndim == 3 and img.shape[0] == 3 and img.shape[-1] != 3:
+        return np.clip((img.transpose(1, 2, 0) + 1.0) / 2.0, 0.0, 1.0)  # (H, W, 3)
+    if img.ndim == 3 and img.shape[-1] == 3:
+        # Positions in metres: stretch each of x, y, z to [0, 1] on its own, as in the paper's Figure 7a.
+        lo = img.min(axis=(0, 1), keepdims=True)
+        span = np.maximum(img.max(axis=(0, 1), keepdims=True) - lo, 1e-12)
+        return (img - lo) / span
+    raise ValueError(f"plot_pseudo_image: expected a (3, H, W) image or a (T, J, 3) array, got {img.shape}")
+
+
+def plot_pseudo_image(img, ax=None, title=None, path=None):
+    """A pseudo-image with x, y, z as red, green, blue; time runs down, joint columns across."""
+    rgb = _image_rgb(img)
+    if ax is None:
+        fig = _new_figure((3.2, 3.2))
+        ax = fig.add_subplot()
+    ax.imshow(rgb, aspect="auto", interpolation="nearest")
+    ax.set_xlabel("joint column")
+    ax.set_ylabel("time")
+    if title is not None:
+        ax.set_title(title, fontsize=9)
+    return _save(ax.get_figure(root=True), path)
+
+
+def plot_image_grid(images, titles=None, ncols=None, path=None):
+    """Several pseudo-images in a grid (each `(3, H, W)` in [-1, 1] or `(T, J, 3)`)."""
+    images = list(images) if not isinstance(images, np.ndarray) else [im for im in images]
+    if not images:
+        raise ValueError("plot_image_grid: expected at least one image")
+    titles = [None] * len(images) if titles is None else list(titles)
+    if len(titles) != len(images):
+        raise ValueError(f"plot_image_grid: {len(images)} images but {len(titles)} titles")
+    ncols = min(len(images), 6) if ncols is None else int(ncols)
+    nrows = -(-len(images) // ncols)
+    fig = _new_figure((2.2 * ncols, 2.4 * nrows))
+    for i, (img, title) in enumerate(zip(images, titles)):
+        ax = fig.add_subplot(nrows, ncols, i + 1)
+        ax.imshow(_image_rgb(img), aspect="auto", interpolation="nearest")
+        ax.set_xticks([])
+        ax.set_yticks([])
+        if title is not None:
+            ax.set_title(title, fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)

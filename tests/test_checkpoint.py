@@ -1,0 +1,100 @@
+"""Checkpoints: a lossless round trip, atomic writes, clear errors, and sampling from the file alone."""
+import numpy as np
+import pytest
+
+from minigan import sampling
+from minigan.data.prepare import prepare_synthetic
+from minigan.train import (GANTrainer, codec_from_info, codec_info, get_preset, load_checkpoint, load_generator,
+                           save_checkpoint)
+from minigan.train import checkpoint as ckpt_io
+
+
+@pytest.fixture(scope="module")
+def data():
+    return prepare_synthetic(n_per_class=3, actions=(9, 27), progress=False)
+
+
+@pytest.fixture
+def trainer(data):
+    config = get_preset("tiny", dim_z=8, width=8, d_width=2, batch_size=4, seed=5)
+    t = GANTrainer(config, data.num_classes)
+    t.step(data.images[:4], data.labels[:4])  # non-zero Adam moments and running statistics
+    t.epoch, t.iteration = 1, 1
+    return t
+
+
+def test_round_trip_restores_every_array_and_counter(trainer, data, tmp_path):
+    trainer.epoch_order, trainer.epoch_batch = np.array([3, 1, 2, 0]), 2
+    path = save_checkpoint(tmp_path / "run", trainer.to_checkpoint(codec_info(data)))
+    assert path == tmp_path / "run" / "checkpoint.npz"
+    ck = load_checkpoint(tmp_path / "run")
+    restored = GANTrainer.from_checkpoint(ck)
+    for a, b in ((trainer.G, restored.G), (trainer.D, restored.D)):
+        sa, sb = a.state_dict(), b.state_dict()
+        assert sa.keys() == sb.keys()
+        for k in sa:
+            assert np.array_equal(sa[k], sb[k]) and sa[k].dtype == sb[k].dtype, k
+    for a, b in ((trainer.opt_g, restored.opt_g), (trainer.opt_d, restored.opt_d)):
+        sa, sb = a.state_dict(), b.state_dict()
+        assert sa.keys() == sb.keys()
+        for k in sa:
+            assert np.array_equal(sa[k], sb[k]), k
+    assert restored.rng.bit_generator.state == trainer.rng.bit_generator.state
+    assert restored.rng.standard_normal() == trainer.rng.standard_normal()
+    assert (restored.epoch, restored.iteration, restored.epoch_batch) == (1, 1, 2)
+    assert restored.epoch_order.tolist() == [3, 1, 2, 0]
+    assert restored.config == trainer.config
+
+
+def test_decoding_info_decodes_like_the_dataset(data):
+    codec = codec_from_info(codec_info(data))
+    assert codec.actions.tolist() == [9, 27] and codec.class_names == data.class_names
+    np.testing.assert_array_equal(codec.decode(data.images[:2]), data.decode(data.images[:2]))
+
+
+def test_generator_from_the_file_alone_samples_the_same(trainer, data, tmp_path):
+    save_checkpoint(tmp_path / "run", trainer.to_checkpoint(codec_info(data)))
+    G = load_generator(tmp_path / "run" / "checkpoint.npz")
+    labels = np.array([0, 1, 1])
+    expected = sampling.sample(trainer.G, labels, seed=2, codec=data)
+    np.testing.assert_array_equal(sampling.sample(G, labels, seed=2), expected)
+
+
+def test_a_failed_write_keeps_the_previous_file_and_leaves_no_temporary(trainer, data, tmp_path, monkeypatch):
+    run = tmp_path / "run"
+    save_checkpoint(run, trainer.to_checkpoint(codec_info(data)))
+    before = (run / "checkpoint.npz").read_bytes()
+
+    def broken_savez(f, **arrays):
+        f.write(b"PK\x03\x04 half a zip")  # some bytes reach the disk, then the write fails
+        raise OSError("disk full")
+
+    monkeypatch.setattr(ckpt_io.np, "savez", broken_savez)
+    trainer.epoch = 2
+    with pytest.raises(OSError, match="disk full"):
+        save_checkpoint(run, trainer.to_checkpoint(codec_info(data)))
+    assert sorted(p.name for p in run.iterdir()) == ["checkpoint.npz"]
+    assert (run / "checkpoint.npz").read_bytes() == before
+    monkeypatch.undo()
+    assert load_checkpoint(run).epoch == 1
+
+
+def test_interrupt_during_write_is_atomic_too(trainer, data, tmp_path, monkeypatch):
+    def interrupted_savez(f, **arrays):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ckpt_io.np, "savez", interrupted_savez)
+    with pytest.raises(KeyboardInterrupt):
+        save_checkpoint(tmp_path / "run", trainer.to_checkpoint(codec_info(data)))
+    assert list((tmp_path / "run").iterdir()) == []
+
+
+def test_missing_and_foreign_files_are_clear_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no checkpoint at"):
+        load_checkpoint(tmp_path / "nowhere")
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="is not a minigan checkpoint"):
+        load_checkpoint(tmp_path / "junk.npz")
+    np.savez(tmp_path / "other.npz", x=np.zeros(2))
+    with pytest.raises(ValueError, match="no 'minigan-checkpoint/1' marker"):
+        load_checkpoint(tmp_path / "other.npz")

@@ -1,0 +1,249 @@
+"""Conv2d and ConvTranspose2d: finite differences, torch, the naive loops, state dicts, bad input."""
+import re
+
+import numpy as np
+import pytest
+
+from minigan.nn import Conv2d, ConvTranspose2d, gradcheck, rel_error
+from minigan.nn.functional.conv import (
+    conv2d_backward,
+    conv2d_forward,
+    conv_transpose2d_backward,
+    conv_transpose2d_forward,
+)
+from minigan.nn.functional.conv_naive import conv2d_naive, conv_transpose2d_naive
+
+# (x shape, out_channels, kernel, stride, padding, bias): odd unequal H and W, batch 1 and 3,
+# borders through padding 1 and 2, strides that do and do not divide the kernel.
+CONV_CASES = [
+    ((3, 4, 7, 10), 5, 3, 1, 1, True),
+    ((1, 3, 5, 9), 2, 3, 2, 0, False),
+    ((3, 2, 7, 10), 3, 4, 2, 1, True),
+    ((1, 3, 5, 9), 4, 1, 1, 0, True),
+    ((3, 2, 7, 10), 3, 1, 2, 2, False),
+    ((3, 3, 5, 9), 2, (3, 2), 2, 1, True),
+    ((1, 2, 7, 10), 3, (3, 2), 1, (2, 1), False),
+    ((3, 2, 9, 7), 3, 3, (2, 3), 2, True),
+    ((1, 3, 4, 4), 1, 4, 1, 0, False),  # the discriminator's last layer: one output pixel
+]
+# ConvTranspose2d: (x shape, out_channels, kernel, stride, padding, bias).
+TRANSPOSE_CASES = [
+    ((3, 4, 4, 5), 3, 4, 2, 1, True),  # the DC-GAN baseline's upsampling layer
+    ((1, 3, 5, 3), 2, 3, 1, 0, False),
+    ((3, 2, 5, 7), 3, 3, 2, 1, True),
+    ((1, 2, 3, 5), 4, (3, 2), (2, 3), (1, 0), True),
+    ((3, 3, 5, 4), 2, 1, 1, 0, False),
+    ((1, 2, 3, 4), 3, 4, 3, 2, True),
+]
+
+
+def _make(cls, x_shape, out_channels, kernel, stride, padding, bias, dtype=np.float64):
+    layer = cls(x_shape[1], out_channels, kernel, stride, padding, bias, rng=np.random.default_rng(7), dtype=dtype)
+    if bias:
+        # Non-zero biases of the size of the weights, so a dropped bias would show.
+        layer.bias.data = np.random.default_rng(8).standard_normal(out_channels).astype(dtype)
+    return layer
+
+
+def _torch_layer(torch, cls_name, layer):
+    cls = getattr(torch.nn, cls_name)
+    tl = cls(layer.in_channels, layer.out_channels, layer.kernel_size, layer.stride, layer.padding,
+             bias=layer.bias is not None).to(torch.float64 if layer.weight.dtype == np.float64 else torch.float32)
+    tl.load_state_dict({k: torch.from_numpy(v) for k, v in layer.state_dict().items()})
+    return tl
+
+
+ALL_CASES = [(Conv2d, c) for c in CONV_CASES] + [(ConvTranspose2d, c) for c in TRANSPOSE_CASES]
+IDS = [f"{cls.__name__}-{c[0]}-o{c[1]}-k{c[2]}-s{c[3]}-p{c[4]}-b{int(c[5])}" for cls, c in ALL_CASES]
+
+
+@pytest.mark.parametrize("cls, case", ALL_CASES, ids=IDS)
+def test_gradcheck(cls, case, rng):
+    layer = _make(cls, *case)
+    x = rng.standard_normal(case[0])
+    errors = gradcheck(layer.double(), x, tol=1e-6)
+    expected = {"input", "weight"} | ({"bias"} if case[5] else set())
+    assert set(errors) == expected
+
+
+@pytest.mark.parametrize("cls, case", ALL_CASES, ids=IDS)
+def test_matches_torch_float64(cls, case, rng, torch):
+    layer = _make(cls, *case)
+    tl = _torch_layer(torch, cls.__name__, layer)
+    x = rng.standard_normal(case[0])
+    out = layer(x)
+    dout = rng.standard_normal(out.shape)
+    dx = layer.backward(dout)
+
+    tx = torch.from_numpy(x).requires_grad_()
+    tout = tl(tx)
+    tout.backward(torch.from_numpy(dout))
+    assert out.shape == tuple(tout.shape)
+    np.testing.assert_allclose(out, tout.detach().numpy(), rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(dx, tx.grad.numpy(), rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(layer.weight.grad, tl.weight.grad.numpy(), rtol=1e-8, atol=1e-8)
+    if case[5]:
+        np.testing.assert_allclose(layer.bias.grad, tl.bias.grad.numpy(), rtol=1e-8, atol=1e-8)
+
+
+@pytest.mark.parametrize("cls, case", ALL_CASES, ids=IDS)
+def test_matches_torch_float32(cls, case, rng, torch):
+    layer = _make(cls, *case, dtype=np.float32)
+    tl = _torch_layer(torch, cls.__name__, layer)
+    x = rng.standard_normal(case[0]).astype(np.float32)
+    out = layer(x)
+    dout = rng.standard_normal(out.shape).astype(np.float32)
+    dx = layer.backward(dout)
+    tx = torch.from_numpy(x).requires_grad_()
+    tout = tl(tx)
+    tout.backward(torch.from_numpy(dout))
+    assert rel_error(out, tout.detach().numpy()) < 1e-4
+    assert rel_error(dx, tx.grad.numpy()) < 1e-4
+    assert rel_error(layer.weight.grad, tl.weight.grad.numpy()) < 1e-4
+    if case[5]:
+        assert rel_error(layer.bias.grad, tl.bias.grad.numpy()) < 1e-4
+
+
+@pytest.mark.parametrize("case", CONV_CASES)
+def test_conv2d_fast_equals_naive(case, rng):
+    x_shape, out_channels, kernel, stride, padding, bias = case
+    k = (kernel, kernel) if np.isscalar(kernel) else kernel
+    x = rng.standard_normal(x_shape)
+    w = rng.standard_normal((out_channels, x_shape[1]) + tuple(k))
+    b = rng.standard_normal(out_channels) if bias else None
+    out, _ = conv2d_forward(x, w, b, stride, padding)
+    np.testing.assert_allclose(out, conv2d_naive(x, w, b, stride, padding), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("case", TRANSPOSE_CASES)
+def test_conv_transpose2d_fast_equals_naive(case, rng):
+    x_shape, out_channels, kernel, stride, padding, bias = case
+    k = (kernel, kernel) if np.isscalar(kernel) else kernel
+    x = rng.standard_normal(x_shape)
+    w = rng.standard_normal((x_shape[1], out_channels) + tuple(k))
+    b = rng.standard_normal(out_channels) if bias else None
+    out, _ = conv_transpose2d_forward(x, w, b, stride, padding)
+    np.testing.assert_allclose(out, conv_transpose2d_naive(x, w, b, stride, padding), rtol=1e-12, atol=1e-12)
+
+
+def test_naive_references_match_torch(rng, torch):
+    # The references are what a reader trusts: check them against torch too, not only the fast kernels.
+    x = rng.standard_normal((2, 3, 6, 5))
+    w = rng.standard_normal((4, 3, 3, 2))
+    b = rng.standard_normal(4)
+    ref = torch.nn.functional.conv2d(torch.from_numpy(x), torch.from_numpy(w), torch.from_numpy(b), (2, 1), (1, 2))
+    np.testing.assert_allclose(conv2d_naive(x, w, b, (2, 1), (1, 2)), ref.numpy(), rtol=1e-10, atol=1e-10)
+    wt = rng.standard_normal((3, 4, 4, 3))
+    ref = torch.nn.functional.conv_transpose2d(torch.from_numpy(x), torch.from_numpy(wt), torch.from_numpy(b), 2, 1)
+    np.testing.assert_allclose(conv_transpose2d_naive(x, wt, b, 2, 1), ref.numpy(), rtol=1e-10, atol=1e-10)
+
+
+def test_transpose_is_adjoint_of_conv(rng):
+    # <conv(x), y> == <x, conv_transpose(y)> for the same weight: the identity the kernels rely on.
+    x = rng.standard_normal((2, 3, 8, 6))
+    w = rng.standard_normal((5, 3, 4, 4))
+    y, _ = conv2d_forward(x, w, None, 2, 1)
+    dy = rng.standard_normal(y.shape)
+    xt, _ = conv_transpose2d_forward(dy, w, None, 2, 1)
+    assert xt.shape == x.shape
+    assert np.isclose(np.sum(y * dy), np.sum(x * xt), rtol=1e-12)
+
+
+def test_kernels_without_bias_return_none(rng):
+    x = rng.standard_normal((1, 2, 5, 5))
+    out, cache = conv2d_forward(x, rng.standard_normal((3, 2, 3, 3)), None, 1, 1)
+    assert conv2d_backward(out, cache)[2] is None
+    out, cache = conv_transpose2d_forward(x, rng.standard_normal((2, 3, 3, 3)), None, 1, 1)
+    assert conv_transpose2d_backward(out, cache)[2] is None
+
+
+@pytest.mark.parametrize("cls_name, cls", [("Conv2d", Conv2d), ("ConvTranspose2d", ConvTranspose2d)])
+@pytest.mark.parametrize("bias", [True, False])
+def test_state_dict_round_trip_with_torch(cls_name, cls, bias, rng, torch):
+    layer = cls(6, 4, (3, 2), 2, 1, bias=bias, rng=np.random.default_rng(3))
+    tl = getattr(torch.nn, cls_name)(6, 4, (3, 2), 2, 1, bias=bias)
+    sd = layer.state_dict()
+    assert list(sd) == list(tl.state_dict())
+    assert {k: v.shape for k, v in sd.items()} == {k: tuple(v.shape) for k, v in tl.state_dict().items()}
+    tl.load_state_dict({k: torch.from_numpy(v) for k, v in sd.items()})
+    x = rng.standard_normal((2, 6, 7, 9)).astype(np.float32)
+    with torch.no_grad():
+        np.testing.assert_allclose(layer(x), tl(torch.from_numpy(x)).numpy(), rtol=1e-5, atol=1e-5)
+
+    # And back: a torch-initialised layer loaded into ours gives torch's output exactly.
+    fresh = getattr(torch.nn, cls_name)(6, 4, (3, 2), 2, 1, bias=bias).double()
+    ours = cls(6, 4, (3, 2), 2, 1, bias=bias, dtype=np.float64)
+    ours.load_state_dict({k: v.detach().numpy() for k, v in fresh.state_dict().items()})
+    x64 = x.astype(np.float64)
+    with torch.no_grad():
+        np.testing.assert_allclose(ours(x64), fresh(torch.from_numpy(x64)).numpy(), rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("cls", [Conv2d, ConvTranspose2d])
+def test_init_matches_torch_bounds(cls):
+    # torch: U(-1/sqrt(fan_in), 1/sqrt(fan_in)) with fan_in = weight.shape[1] * kH * kW.
+    layer = cls(8, 20, 3, rng=np.random.default_rng(1))
+    fan_in = layer.weight.shape[1] * 9
+    bound = 1 / np.sqrt(fan_in)
+    for p in (layer.weight.data, layer.bias.data):
+        assert np.abs(p).max() <= bound
+        assert np.abs(p).max() > 0.8 * bound  # drawn from the full range, not a narrower one
+    w = layer.weight.data
+    assert w.dtype == np.float32 and w.std() == pytest.approx(bound / np.sqrt(3), rel=0.1)
+    assert np.array_equal(w, cls(8, 20, 3, rng=np.random.default_rng(1)).weight.data)
+    assert not np.array_equal(w, cls(8, 20, 3, rng=np.random.default_rng(2)).weight.data)
+
+
+def test_attributes_and_repr(torch):
+    conv = Conv2d(63, 64, 4, 2, 1, bias=False)
+    assert (conv.kernel_size, conv.stride, conv.padding) == ((4, 4), (2, 2), (1, 1))
+    assert repr(conv) == repr(torch.nn.Conv2d(63, 64, 4, 2, 1, bias=False))
+    assert repr(Conv2d(3, 5, (3, 2))) == repr(torch.nn.Conv2d(3, 5, (3, 2)))
+    assert repr(ConvTranspose2d(512, 256, 4, 2, 1)) == repr(torch.nn.ConvTranspose2d(512, 256, 4, 2, 1))
+    assert conv.bias is None and [n for n, _ in conv.named_parameters()] == ["weight"]
+
+
+@pytest.mark.parametrize("cls", [Conv2d, ConvTranspose2d])
+def test_bad_input(cls):
+    layer = cls(3, 4, 3, padding=1, dtype=np.float64)
+    name = cls.__name__
+    with pytest.raises(ValueError, match=rf"{name}.*\(2, 3, 5\)"):
+        layer(np.zeros((2, 3, 5)))
+    with pytest.raises(ValueError, match=rf"{name}.*3 channels.*\(2, 4, 5, 5\)"):
+        layer(np.zeros((2, 4, 5, 5)))
+    with pytest.raises(ValueError, match=rf"{name}.*float32.*float64"):
+        layer(np.zeros((2, 3, 5, 5), dtype=np.float32))
+    with pytest.raises(ValueError, match=rf"{name}.*int64"):
+        layer(np.zeros((2, 3, 5, 5), dtype=np.int64))
+    with pytest.raises(RuntimeError, match=name):
+        layer.backward(np.zeros((2, 4, 5, 5)))
+    out = layer(np.zeros((2, 3, 5, 5)))
+    with pytest.raises(ValueError, match=f"{name}.*" + re.escape(f"{out.shape}") + ".*" + re.escape("(2, 4, 5, 6)")):
+        layer.backward(np.zeros((2, 4, 5, 6)))
+
+
+def test_kernel_larger_than_input_is_a_clear_error():
+    with pytest.raises(ValueError, match="conv2d_forward.*kernel"):
+        conv2d_forward(np.zeros((1, 1, 2, 2)), np.zeros((1, 1, 3, 3)), None, 1, 0)
+
+
+@pytest.mark.parametrize("cls", [Conv2d, ConvTranspose2d])
+def test_float32_stays_float32(cls, rng):
+    layer = cls(3, 4, 4, 2, 1)
+    x = rng.standard_normal((2, 3, 6, 5)).astype(np.float32)
+    out = layer(x)
+    dx = layer.backward(rng.standard_normal(out.shape).astype(np.float32))
+    assert out.dtype == dx.dtype == np.float32
+    assert layer.weight.grad.dtype == layer.bias.grad.dtype == np.float32
+
+
+def test_gradients_accumulate(rng):
+    layer = Conv2d(2, 3, 3, padding=1, dtype=np.float64)
+    x = rng.standard_normal((1, 2, 5, 4))
+    dout = rng.standard_normal((1, 3, 5, 4))
+    layer(x)
+    layer.backward(dout)
+    once = layer.weight.grad.copy()
+    layer(x)
+    layer.backward(dout)
+    np.testing.assert_allclose(layer.weight.grad, 2 * once, rtol=1e-12)

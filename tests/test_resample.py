@@ -1,0 +1,128 @@
+"""Upsample and ReflectionPad2d: naive reference, finite differences, torch, bad input."""
+import re
+
+import numpy as np
+import pytest
+
+from minigan.nn.functional.resample import (
+    reflection_pad2d_backward,
+    reflection_pad2d_forward,
+    upsample_backward,
+    upsample_forward,
+    upsample_naive,
+)
+from minigan.nn.gradcheck import gradcheck
+from minigan.nn.resample import ReflectionPad2d, Upsample
+
+SHAPES = [(1, 2, 5, 7), (3, 2, 3, 8), (3, 1, 1, 4)]
+PADDINGS = [1, 2, (1, 2, 0, 2), (3, 0, 2, 1)]
+
+
+@pytest.mark.parametrize("mode", ["nearest", "bilinear"])
+@pytest.mark.parametrize("scale", [2, 3])
+@pytest.mark.parametrize("shape", SHAPES)
+def test_upsample_matches_naive_reference(rng, mode, scale, shape):
+    x = rng.standard_normal(shape)
+    out, _ = upsample_forward(x, scale, mode)
+    np.testing.assert_allclose(out, upsample_naive(x, scale, mode), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("mode", ["nearest", "bilinear"])
+def test_upsample_backward_is_the_transpose(rng, mode):
+    # <dout, A x> == <A^T dout, x> for the linear map A, in float64.
+    x = rng.standard_normal((2, 3, 5, 7))
+    out, cache = upsample_forward(x, 2, mode)
+    dout = rng.standard_normal(out.shape)
+    dx = upsample_backward(dout, cache)
+    assert dx.shape == x.shape
+    np.testing.assert_allclose(np.sum(out * dout), np.sum(x * dx), rtol=1e-12)
+
+
+@pytest.mark.parametrize("mode", ["nearest", "bilinear"])
+@pytest.mark.parametrize("scale", [2, 3])
+@pytest.mark.parametrize("shape", SHAPES)
+def test_upsample_gradcheck(rng, mode, scale, shape):
+    errors = gradcheck(Upsample(scale_factor=scale, mode=mode).double(), rng.standard_normal(shape), seed=7)
+    assert errors["input"] <= 1e-6
+
+
+@pytest.mark.parametrize("padding", PADDINGS)
+@pytest.mark.parametrize("shape", [(1, 2, 5, 7), (3, 2, 3, 8)])
+def test_reflection_pad_gradcheck(rng, padding, shape):
+    assert gradcheck(ReflectionPad2d(padding).double(), rng.standard_normal(shape), seed=3)["input"] <= 1e-6
+
+
+@pytest.mark.parametrize("dtype, tol", [(np.float64, 1e-8), (np.float32, 1e-4)])
+@pytest.mark.parametrize("mode", ["nearest", "bilinear"])
+@pytest.mark.parametrize("scale", [2, 3])
+def test_upsample_matches_torch(torch, rng, dtype, tol, mode, scale):
+    x = rng.standard_normal((3, 2, 5, 7)).astype(dtype)
+    layer = Upsample(scale_factor=scale, mode=mode)
+    out = layer(x)
+    dout = rng.standard_normal(out.shape).astype(dtype)
+    dx = layer.backward(dout)
+    xt = torch.from_numpy(x).requires_grad_()
+    ref = torch.nn.Upsample(scale_factor=scale, mode=mode)(xt)
+    ref.backward(torch.from_numpy(dout))
+    assert out.dtype == dtype and dx.dtype == dtype
+    np.testing.assert_allclose(out, ref.detach().numpy(), rtol=tol, atol=tol)
+    np.testing.assert_allclose(dx, xt.grad.numpy(), rtol=tol, atol=tol)
+    interp = torch.nn.functional.interpolate(xt, scale_factor=scale, mode=mode)
+    np.testing.assert_allclose(out, interp.detach().numpy(), rtol=tol, atol=tol)
+
+
+@pytest.mark.parametrize("dtype, tol", [(np.float64, 1e-8), (np.float32, 1e-4)])
+@pytest.mark.parametrize("padding", PADDINGS)
+def test_reflection_pad_matches_torch(torch, rng, dtype, tol, padding):
+    x = rng.standard_normal((3, 2, 5, 7)).astype(dtype)
+    layer = ReflectionPad2d(padding)
+    out = layer(x)
+    dout = rng.standard_normal(out.shape).astype(dtype)
+    dx = layer.backward(dout)
+    xt = torch.from_numpy(x).requires_grad_()
+    ref = torch.nn.ReflectionPad2d(padding)(xt)
+    ref.backward(torch.from_numpy(dout))
+    assert out.shape == tuple(ref.shape) and out.dtype == dtype
+    np.testing.assert_allclose(out, ref.detach().numpy(), rtol=tol, atol=tol)
+    np.testing.assert_allclose(dx, xt.grad.numpy(), rtol=tol, atol=tol)
+
+
+def test_reflection_pad_kernel_output_size(rng):
+    x = rng.standard_normal((2, 3, 5, 7))
+    out, cache = reflection_pad2d_forward(x, (1, 2, 3, 4))
+    assert out.shape == (2, 3, 5 + 3 + 4, 7 + 1 + 2)
+    # Reflection excludes the edge: the first padded column mirrors column 1.
+    np.testing.assert_array_equal(out[:, :, 3:8, 0], x[:, :, :, 1])
+    assert reflection_pad2d_backward(np.ones_like(out), cache).shape == x.shape
+
+
+def test_padding_not_smaller_than_input_raises(rng):
+    x = rng.standard_normal((1, 2, 3, 8))
+    with pytest.raises(ValueError, match=r"ReflectionPad2d.*\(1, 2, 3, 8\)"):
+        ReflectionPad2d(3)(x)
+    with pytest.raises(ValueError, match="reflection_pad2d_forward"):
+        reflection_pad2d_forward(x, (0, 0, 3, 0))
+
+
+def test_upsample_rejects_bad_arguments():
+    with pytest.raises(ValueError, match="align_corners=True"):
+        Upsample(scale_factor=2, mode="bilinear", align_corners=True)
+    with pytest.raises(ValueError, match="mode"):
+        Upsample(scale_factor=2, mode="bicubic")
+    with pytest.raises(ValueError, match="scale_factor"):
+        Upsample(scale_factor=1.5)
+    assert Upsample(scale_factor=2.0, mode="bilinear", align_corners=False).scale_factor == 2
+
+
+@pytest.mark.parametrize("layer", [Upsample(scale_factor=2, mode="bilinear"), ReflectionPad2d(1)])
+def test_bad_input(rng, layer):
+    name = type(layer).__name__
+    with pytest.raises(ValueError, match=rf"{name}.*\(N, C, H, W\).*\(2, 5, 7\)"):
+        layer(rng.standard_normal((2, 5, 7)))
+    with pytest.raises(ValueError, match=rf"{name}.*int64"):
+        layer(np.zeros((1, 2, 5, 7), dtype=np.int64))
+    with pytest.raises(RuntimeError, match="before forward"):
+        type(layer)(**({"scale_factor": 2} if name == "Upsample" else {"padding": 1})).backward(np.zeros((1, 1, 2, 2)))
+    out = layer(rng.standard_normal((1, 2, 5, 7)))
+    with pytest.raises(ValueError, match=re.escape(name) + ".*" + re.escape(f"{out.shape}") + r".*\(1, 2, 5, 7\)"):
+        layer.backward(np.zeros((1, 2, 5, 7)))

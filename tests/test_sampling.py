@@ -1,0 +1,154 @@
+"""Sampling: shapes, seeds, the generator's train/eval flags, latent interpolation, missing codec."""
+import sys
+import types
+
+import numpy as np
+import pytest
+
+import minigan
+from minigan.models import Generator
+from minigan.nn import BatchNorm2d, Conv2d
+from minigan.sampling import generate_images, interpolate_latent, plot_latent_interpolation, sample
+
+
+class StandInCodec:
+    """decode(images) -> (N, 100, 25, 3): pixels rearranged, so different images give different output."""
+
+    def __init__(self):
+        self.calls = []
+
+    def decode(self, images):
+        self.calls.append(images)
+        seq = images[:, :, :50, :25].transpose(0, 2, 3, 1)  # (N, 50, 25, 3)
+        return np.repeat(seq, 2, axis=1).astype(np.float64)  # (N, 100, 25, 3)
+
+
+@pytest.fixture
+def generator():
+    rng = np.random.default_rng(3)
+    G = Generator(dim_z=4, num_classes=3, width=16, rng=rng)
+    for m in G.modules():
+        if isinstance(m, Conv2d):  # He-scaled weights: DC-GAN's 0.02 makes a tiny model's images ~0
+            m.weight.data *= np.float32(np.sqrt(2 / m.weight.data[0].size) / 0.02)
+        if isinstance(m, BatchNorm2d):  # statistics away from (0, 1): eval and train modes then differ
+            m._set_buffer("running_mean", rng.normal(0, 0.1, m.num_features).astype(np.float32))
+            m._set_buffer("running_var", rng.uniform(0.5, 1.5, m.num_features).astype(np.float32))
+    return G
+
+
+def test_sample_shape_dtype_and_default_codec(generator):
+    codec = StandInCodec()
+    generator.codec = codec
+    seqs = sample(generator, [0, 2, 1, 1, 0])
+    assert seqs.shape == (5, 100, 25, 3) and seqs.dtype == np.float32
+    assert len(codec.calls) == 1 and codec.calls[0].shape == (5, 3, 64, 64)
+    other = StandInCodec()
+    sample(generator, [0], codec=other)  # an explicit codec wins over generator.codec
+    assert len(other.calls) == 1 and len(codec.calls) == 1
+
+
+def test_sample_is_deterministic_for_a_seed_and_uses_eval_mode(generator):
+    codec = StandInCodec()
+    labels = np.array([0, 1, 2, 2])
+    a = sample(generator, labels, seed=5, codec=codec)
+    b = sample(generator, labels, seed=5, codec=codec)
+    c = sample(generator, labels, seed=6, codec=codec)
+    assert np.array_equal(a, b) and not np.allclose(a, c)
+    z = np.random.default_rng(5).standard_normal((4, 4)).astype(np.float32)
+    expected = generator.eval()(z, labels)
+    generator.train()
+    assert np.array_equal(generate_images(generator, labels, seed=5), expected)
+    # Eval mode makes each sample independent of its batch, so batching changes nothing.
+    assert np.allclose(generate_images(generator, labels, seed=5, batch_size=3), expected, rtol=0, atol=1e-6)
+    assert not np.allclose(generator(z, labels), expected, atol=1e-3)  # train mode would have differed
+
+
+def test_sampling_restores_every_module_mode(generator):
+    codec = StandInCodec()
+    generator.train()
+    generator.blocks[1].eval()  # a partly frozen model comes back exactly as it was
+    before = [m.training for m in generator.modules()]
+    stats = generator.blocks[0][3].running_mean.copy()
+    sample(generator, [0, 1], codec=codec)
+    assert [m.training for m in generator.modules()] == before
+    assert np.array_equal(generator.blocks[0][3].running_mean, stats)  # eval: no statistics update
+    generator.eval()
+    sample(generator, [0, 1], codec=codec)
+    assert not any(m.training for m in generator.modules())
+
+
+def test_sample_restores_mode_after_an_error(generator):
+    generator.train()
+    with pytest.raises(ValueError, match="labels must lie in"):
+        generate_images(generator, [0, 7])
+    assert all(m.training for m in generator.modules())
+
+
+def test_sample_without_codec_is_a_clear_error(generator):
+    with pytest.raises(ValueError, match="no codec.*pass codec=.*generator.codec"):
+        sample(generator, [0, 1])
+
+
+def test_given_z_is_used_and_checked(generator):
+    z = np.zeros((2, 4), np.float32)
+    images = generate_images(generator, [1, 1], z=z)
+    assert np.array_equal(images[0], images[1])
+    with pytest.raises(ValueError, match=r"expected z of shape \(2, 4\)"):
+        generate_images(generator, [1, 1], z=np.zeros((2, 5)))
+
+
+def record_inputs(generator):
+    seen = []
+    forward = generator.forward
+
+    def recording(z, labels):
+        seen.append((z.copy(), np.asarray(labels).copy()))
+        return forward(z, labels)
+
+    generator.forward = recording
+    return seen
+
+
+def test_interpolation_varies_exactly_one_dimension(generator):
+    seen = record_inputs(generator)
+    values = np.array([-2.0, -0.5, 0.0, 1.5])
+    base = np.array([0.1, -0.7, 0.9, 0.4])
+    seqs = interpolate_latent(generator, 2, dim=1, values=values, base_z=base, codec=StandInCodec())
+    assert seqs.shape == (4, 100, 25, 3)
+    (z, labels), = seen
+    assert np.array_equal(labels, [2, 2, 2, 2])
+    np.testing.assert_allclose(z[:, 1], values, rtol=1e-7)
+    others = np.delete(z, 1, axis=1)  # (V, dim_z - 1)
+    np.testing.assert_allclose(others, np.tile(np.delete(base, 1), (4, 1)), rtol=1e-7)
+    assert len({seq.tobytes() for seq in seqs}) == 4  # the swept dimension changes the motion
+
+
+def test_interpolation_default_base_depends_on_seed_only(generator):
+    seen = record_inputs(generator)
+    interpolate_latent(generator, 0, dim=3, seed=4, codec=StandInCodec())
+    interpolate_latent(generator, 0, dim=3, seed=4, codec=StandInCodec())
+    interpolate_latent(generator, 0, dim=3, seed=9, codec=StandInCodec())
+    (z1, _), (z2, _), (z3, _) = seen
+    assert np.array_equal(z1, z2) and not np.allclose(z1[:, :3], z3[:, :3])
+    np.testing.assert_allclose(z1[:, 3], np.linspace(-1, 1, 5), rtol=1e-7)
+    assert np.all(z1[:, :3] == z1[:1, :3])
+    with pytest.raises(ValueError, match=r"dim must lie in \[0, 4\)"):
+        interpolate_latent(generator, 0, dim=4, codec=StandInCodec())
+
+
+def test_plot_latent_interpolation_draws_one_strip_per_value(generator, monkeypatch):
+    drawn = {}
+
+    def plot_pose_strips(seqs, titles, **kwargs):
+        drawn.update(seqs=seqs, titles=titles, kwargs=kwargs)
+        return "figure"
+
+    fake = types.ModuleType("minigan.viz")
+    fake.plot_pose_strips = plot_pose_strips
+    monkeypatch.setitem(sys.modules, "minigan.viz", fake)
+    monkeypatch.setattr(minigan, "viz", fake, raising=False)
+    fig = plot_latent_interpolation(generator, 1, dim=0, values=[-1, 0, 1], codec=StandInCodec(), frames=4)
+    assert fig == "figure"
+    assert drawn["seqs"].shape == (3, 100, 25, 3)
+    assert drawn["titles"] == ["z[0] = -1.00", "z[0] = +0.00", "z[0] = +1.00"]
+    assert drawn["kwargs"] == {"frames": 4}

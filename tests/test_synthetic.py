@@ -1,0 +1,185 @@
+"""The synthetic dataset: determinism, shapes, a plausible body, and actions that differ by motion."""
+import numpy as np
+import pytest
+
+from minigan.data.synthetic import SYNTHETIC_ACTIONS, generate_dataset, generate_sequence
+from minigan.data.synthetic_kinematics import (MEAN_LENGTHS, REST_DIRS, forward_kinematics,
+                                               rot_x, swing, unit)
+from minigan.skeleton import BONES, PARENTS, bone_lengths
+
+N_PER_CLASS = 12
+FEET = [14, 15, 18, 19]  # ankles and feet, 0-based
+HEAD, ROOT, WRISTS = 3, 0, [6, 10]
+
+
+@pytest.fixture(scope="module")
+def data():
+    return generate_dataset(N_PER_CLASS, seed=7)
+
+
+def _of(data, action):
+    seqs, labels = data
+    return [s for s, a in zip(seqs, labels) if a == action]
+
+
+def test_required_actions_are_present():
+    assert {8, 9, 10, 23, 24, 26, 27, 35, 38, 43} <= set(SYNTHETIC_ACTIONS)
+
+
+def test_same_seed_same_data_and_other_seed_differs():
+    a, la = generate_dataset(2, actions=(10, 43), seed=3)
+    b, lb = generate_dataset(2, actions=(10, 43), seed=3)
+    c, _ = generate_dataset(2, actions=(10, 43), seed=4)
+    np.testing.assert_array_equal(la, lb)
+    for x, y, z in zip(a, b, c):
+        np.testing.assert_array_equal(x, y)
+        assert x.shape != z.shape or not np.allclose(x, z)
+
+
+def test_a_sample_does_not_depend_on_the_other_classes_requested():
+    alone, _ = generate_dataset(3, actions=(27,), seed=5)
+    mixed, labels = generate_dataset(3, actions=(8, 27, 43), seed=5)
+    for x, y in zip(alone, [s for s, a in zip(mixed, labels) if a == 27]):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_generate_sequence_is_deterministic_for_a_generator():
+    x = generate_sequence(23, np.random.default_rng(11))
+    y = generate_sequence(23, np.random.default_rng(11))
+    np.testing.assert_array_equal(x, y)
+
+
+def test_shapes_dtype_duration_and_labels(data):
+    seqs, labels = data
+    assert labels.dtype == np.int64 and labels.shape == (len(seqs),)
+    assert len(seqs) == N_PER_CLASS * len(SYNTHETIC_ACTIONS)
+    for a in SYNTHETIC_ACTIONS:
+        assert np.sum(labels == a) == N_PER_CLASS
+    lengths = [len(s) for s in seqs]
+    assert min(lengths) >= 60 and max(lengths) <= 150
+    assert np.std(lengths) > 10  # durations vary
+    for s in seqs:
+        assert s.dtype == np.float32 and s.shape[1:] == (25, 3) and np.isfinite(s).all()
+
+
+def test_unknown_action_raises():
+    with pytest.raises(ValueError, match="generate_sequence"):
+        generate_sequence(1, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="generate_dataset"):
+        generate_dataset(1, actions=(8, 60))
+
+
+def test_bone_lengths_are_constant_in_time_and_adult(data):
+    seqs, _ = data
+    for s in seqs:
+        lengths = bone_lengths(s)  # (T, 24)
+        assert lengths.std(axis=0).max() < 0.02
+    mean = np.mean([bone_lengths(s).mean(axis=0) for s in seqs], axis=0)  # (24,)
+    reference = MEAN_LENGTHS[BONES[:, 0]]
+    np.testing.assert_allclose(mean, reference, rtol=0.15, atol=0.01)
+    heights = [bone_lengths(s).mean(0)[[0, 1, 2, 3, 17, 18]].sum() for s in seqs]  # spine to ankle
+    assert 0.95 < min(heights) and max(heights) < 1.75
+    assert np.std(heights) > 0.03  # body size varies
+
+
+def test_placement_in_front_of_the_camera(data):
+    seqs, _ = data
+    depth = np.array([s[:, ROOT, 2].mean() for s in seqs])
+    assert depth.min() > 2.0 and depth.max() < 4.0
+    xs = np.array([s[:, ROOT, 0].mean() for s in seqs])
+    assert np.abs(xs).max() < 1.5 and xs.std() > 0.1
+    # The first frame of every class but standing up is a standing pose with the feet on the floor.
+    for s, a in zip(*data):
+        feet = s[0, FEET, 1]
+        assert -1.1 < feet.min() < -0.7
+        if a != 9:
+            assert s[0, HEAD, 1] - feet.min() > 1.0
+
+
+def test_position_and_facing_do_not_depend_on_the_class(data):
+    start = {a: np.array([s[0, ROOT] for s in _of(data, a)]) for a in SYNTHETIC_ACTIONS}
+    pooled = np.concatenate(list(start.values()))
+    for a in SYNTHETIC_ACTIONS:  # each class's mean start lies within the pooled spread
+        assert np.all(np.abs(start[a].mean(0)[[0, 2]] - pooled.mean(0)[[0, 2]]) < 0.35)
+
+
+def test_waving_moves_a_wrist_far_more_than_nodding(data):
+    def wrist_travel(s):
+        return max(np.ptp(s[:, w], axis=0).max() for w in WRISTS)
+
+    waving = np.median([wrist_travel(s) for s in _of(data, 23)])
+    nodding = np.median([wrist_travel(s) for s in _of(data, 35)])
+    assert waving > 0.5 and waving > 2.5 * nodding
+
+
+def test_jump_up_lifts_the_feet_off_the_floor(data):
+    for s in _of(data, 27):
+        floor = s[:10, FEET, 1].min()
+        assert s[:, FEET, 1].min(axis=1).max() - floor > 0.1  # flight
+        assert s[:, ROOT, 1].max() - s[0, ROOT, 1] > 0.1
+
+
+def test_hopping_keeps_one_foot_up(data):
+    for s in _of(data, 26):
+        feet = s[:, [15, 19], 1]  # (T, 2)
+        assert np.abs(feet[:, 0] - feet[:, 1]).max() > 0.12
+
+
+def test_sitting_down_ends_lower_and_standing_up_higher(data):
+    for s in _of(data, 8):
+        assert s[0, ROOT, 1] - s[-1, ROOT, 1] > 0.25
+    for s in _of(data, 9):
+        assert s[-1, ROOT, 1] - s[0, ROOT, 1] > 0.25
+
+
+def test_falling_ends_with_the_head_near_the_floor(data):
+    for s in _of(data, 43):
+        floor = s[0, FEET, 1].min()
+        assert s[-1, HEAD, 1] - floor < 0.45
+        assert s[0, HEAD, 1] - floor > 1.0
+
+
+def test_kicking_swings_a_foot_forward(data):
+    for s in _of(data, 24):
+        ankle_height = s[:, [14, 18], 1] - s[0, FEET, 1].min()  # (T, 2)
+        assert ankle_height.max() > 0.12
+
+
+def test_hands_move_rigidly_with_the_wrist(data):
+    for s in _of(data, 23)[:4]:
+        for wrist, tip in ((6, 21), (10, 23)):
+            d = np.linalg.norm(s[:, tip] - s[:, wrist], axis=-1)
+            assert d.std() < 0.01
+
+
+def test_classes_differ_by_motion_not_by_a_frame(data):
+    # Total joint travel separates the still classes from the moving ones, and the first frame
+    # of the standing classes looks alike (no class marker in the rest pose).
+    travel = {a: np.median([np.abs(np.diff(s, axis=0)).sum() for s in _of(data, a)])
+              for a in SYNTHETIC_ACTIONS}
+    assert travel[43] > travel[35] and travel[27] > travel[35]
+    rest = {a: np.mean([s[0] - s[0, ROOT] for s in _of(data, a)], axis=0) for a in (10, 23, 24, 35, 38)}
+    ref = rest[10]
+    for a, pose in rest.items():
+        assert np.abs(pose - ref).max() < 0.08, a
+
+
+def test_swing_maps_a_onto_b_and_is_a_rotation(rng):
+    a = unit(rng.standard_normal(3))
+    b = unit(rng.standard_normal((5, 3)))
+    r = swing(a, b)  # (5, 3, 3)
+    np.testing.assert_allclose(r @ a, b, atol=1e-12)
+    np.testing.assert_allclose(r @ np.swapaxes(r, 1, 2), np.broadcast_to(np.eye(3), r.shape), atol=1e-12)
+    np.testing.assert_allclose(np.linalg.det(r), 1.0, atol=1e-12)
+
+
+def test_forward_kinematics_keeps_lengths_and_rotates_subtrees():
+    T = 4
+    rots = np.broadcast_to(np.eye(3), (T, 25, 3, 3)).copy()
+    rots[:, 1] = rot_x(-np.linspace(0.0, 1.0, T))  # bend the lower spine forward: the upper body turns
+    pos = forward_kinematics(MEAN_LENGTHS, rots, PARENTS)
+    np.testing.assert_allclose(bone_lengths(pos), np.broadcast_to(MEAN_LENGTHS[BONES[:, 0]], (T, 24)),
+                               atol=1e-12)
+    np.testing.assert_allclose(pos[:, 14], np.broadcast_to(pos[0, 14], (T, 3)), atol=1e-12)  # the legs do not move
+    np.testing.assert_allclose(pos[0, 1], MEAN_LENGTHS[1] * REST_DIRS[1], atol=1e-12)
+    assert pos[-1, 3, 2] < pos[0, 3, 2] - 0.3  # the head went forward (-z)

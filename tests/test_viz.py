@@ -1,0 +1,83 @@
+"""Pictures are written headless, are real PNG/GIF files, and bad shapes are refused."""
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from minigan import viz  # noqa: E402
+from minigan.skeleton import BONES  # noqa: E402
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def standing_sequence(t=12):
+    """A stick figure: each joint one step below its parent, swaying in x."""
+    pose = np.zeros((25, 3))
+    for child, parent in BONES:  # parents come before children in BONES
+        pose[child] = pose[parent] + [0.05 * (child % 3 - 1), -0.1 if child >= 12 else 0.1, 0.0]
+    sway = 0.1 * np.sin(np.linspace(0, np.pi, t))[:, None, None] * np.array([1.0, 0.0, 0.0])
+    return pose[None] + sway + [0.0, 0.0, 3.0]
+
+
+def assert_png(path):
+    data = path.read_bytes()
+    assert data[:8] == PNG and len(data) > 2000
+
+
+def test_pose_strips_and_images(tmp_path):
+    seq = standing_sequence()
+    fig = viz.plot_pose_strip(seq, n_poses=4, title="sway", path=tmp_path / "strip.png")
+    assert isinstance(fig, Figure) and len(fig.axes) == 4
+    assert_png(tmp_path / "strip.png")
+    fig = viz.plot_pose_strips([seq, seq[::-1]], ["generated", "real"], n_poses=3, path=tmp_path / "strips.png")
+    assert len(fig.axes) == 6
+    assert_png(tmp_path / "strips.png")
+    # A 2D axes gets the front view.
+    host = Figure()
+    ax = host.add_subplot()
+    assert viz.plot_pose_strip(seq, n_poses=3, ax_or_fig=ax) is host and len(ax.lines) == 3 * len(BONES)
+
+    img = np.random.default_rng(0).uniform(-1, 1, size=(3, 64, 64))
+    viz.plot_pseudo_image(img, path=tmp_path / "img.png")
+    assert_png(tmp_path / "img.png")
+    viz.plot_pseudo_image(seq, title="(T, J, 3)", path=tmp_path / "tj3.png")
+    assert_png(tmp_path / "tj3.png")
+    fig = viz.plot_image_grid([img, img * 0.5, seq], ["a", "b", "c"], ncols=2, path=tmp_path / "grid.png")
+    assert len(fig.axes) == 3
+    assert_png(tmp_path / "grid.png")
+
+
+def test_rgb_mapping():
+    img = np.zeros((3, 4, 5))
+    img[0] = 1.0  # x at its maximum -> pure red
+    img[1] = -1.0
+    rgb = viz._image_rgb(img)
+    assert rgb.shape == (4, 5, 3)
+    np.testing.assert_array_equal(rgb[0, 0], [1.0, 0.0, 0.5])
+
+
+def test_pose_gif(tmp_path):
+    path = tmp_path / "motion.gif"
+    viz.save_pose_gif(standing_sequence(6), path, fps=10)
+    data = path.read_bytes()
+    assert data[:6] in (b"GIF87a", b"GIF89a") and len(data) > 1000
+    assert data.count(b"\x21\xf9\x04") >= 2  # more than one frame (graphic control extensions)
+
+
+@pytest.mark.parametrize("call", [
+    lambda: viz.plot_pose_strip(np.zeros((10, 24, 3))),
+    lambda: viz.plot_pose_strip(np.zeros((25, 3))),
+    lambda: viz.plot_pose_strip(standing_sequence(), n_poses=0),
+    lambda: viz.plot_pose_strips([np.zeros((5, 25, 2))]),
+    lambda: viz.plot_pose_strips([standing_sequence()], ["a", "b"]),
+    lambda: viz.save_pose_gif(np.zeros((5, 25)), "never.gif"),
+    lambda: viz.plot_pseudo_image(np.zeros((64, 64))),
+    lambda: viz.plot_pseudo_image(np.zeros((4, 64, 64))),
+    lambda: viz.plot_image_grid([]),
+])
+def test_bad_shapes_raise(call):
+    with pytest.raises(ValueError):
+        call()
