@@ -14,13 +14,17 @@ import numpy as np
 from .module import Module
 
 
-def rel_error(a, b):
-    """max |a - b| / max(max |a|, max |b|): a scale-free error that does not blow up on zero entries."""
+def rel_error(a, b, floor=0.0):
+    """max |a - b| / max(max |a|, max |b|, floor): scale-free, and no blow-up on zero entries.
+
+    `floor` guards tensors whose true gradient is (near) zero, such as a conv bias followed by
+    batch norm: finite differences there return pure round-off, which no relative test can pass.
+    """
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
     if a.shape != b.shape:
         raise ValueError(f"rel_error: shapes differ, {a.shape} vs {b.shape}")
-    scale = max(np.max(np.abs(a), initial=0.0), np.max(np.abs(b), initial=0.0))
+    scale = max(np.max(np.abs(a), initial=0.0), np.max(np.abs(b), initial=0.0), floor)
     if scale == 0.0:
         return 0.0
     return float(np.max(np.abs(a - b)) / scale)
@@ -91,12 +95,16 @@ def gradcheck(module, x, *args, dout=None, seed=0, eps=1e-6, tol=1e-6, max_eleme
     def f():
         return module(x, *args)
 
-    errors = {}
     targets = [("input", x)] + [(name, p.data) for name, p in module.named_parameters()]
+    pairs = {}
     for name, arr in targets:
         idx = _sample_indices(arr.shape, max_elements, rng)
         num = numerical_gradient(f, arr, dout, eps=eps, indices=idx if max_elements else None)
-        errors[name] = rel_error(analytic[name].reshape(-1)[idx], num.reshape(-1)[idx])
+        pairs[name] = (analytic[name].reshape(-1)[idx], num.reshape(-1)[idx])
+    # Each tensor is judged at its own scale, but never below 1e-3 of the largest gradient in the
+    # check: below that, finite differences only measure round-off of the loss.
+    largest = max(max(np.max(np.abs(a), initial=0.0), np.max(np.abs(n), initial=0.0)) for a, n in pairs.values())
+    errors = {name: rel_error(a, n, floor=1e-3 * largest) for name, (a, n) in pairs.items()}
     # Leave the module as a fresh forward would: the probing forwards overwrote its cache.
     module(x, *args)
     failed = {k: v for k, v in errors.items() if not v <= tol}
