@@ -9,11 +9,10 @@ that network, small and from scratch with `minigan.nn`:
                    -> AdaptiveAvgPool2d(1) -> Flatten -> Linear -> LeakyReLU(0.2)     = features (N, F)
                    -> Dropout -> Linear                                              = logits (N, C)
 
-The first average pooling halves the cost of every later layer by four; pseudo-images are smooth
-(bilinear resizes of 100 frames x 49 columns), so little is lost.
-
-trained with softmax cross-entropy and Adam. Training images are stretched and shifted a little in
-time (rows of the image), so the classifier relies on the shape of a motion, not its exact timing.
+trained with softmax cross-entropy and Adam. The first average pooling cuts the cost of every later
+layer by four; pseudo-images are smooth (bilinear resizes of 100 frames x 49 columns), so little is
+lost. Training images are stretched and shifted a little in time (rows of the image), so the
+classifier relies on the shape of a motion, not its exact timing.
 """
 import json
 import pathlib
@@ -22,8 +21,8 @@ import time
 import numpy as np
 
 from minigan.nn import (
-    AdaptiveAvgPool2d, AvgPool2d, BatchNorm2d, Conv2d, CrossEntropyLoss, Dropout, Flatten, LeakyReLU, Linear, Module, Sequential,
-    check_input,
+    AdaptiveAvgPool2d, AvgPool2d, BatchNorm2d, Conv2d, CrossEntropyLoss, Dropout, Flatten, LeakyReLU, Linear, Module,
+    Sequential, check_input,
 )
 from minigan.optim import Adam
 
@@ -34,7 +33,7 @@ SHIPPED = "classifier.npz"  # in data_samples/, the network trained on the defau
 class Classifier(Module):
     """CNN action classifier; `features(images)` are the penultimate activations used by the metrics.
 
-    `width`: channels of the first block (doubled in each of blocks 2 and 3); `feature_dim`: F. The metadata
+    `width`: channels of the first block (doubled in blocks 2 and 3); `feature_dim`: F. The metadata
     `actions`, `class_names`, `order` and `scaler` say which data it was trained on; they travel in
     the saved file so a user cannot evaluate against the wrong classes by accident.
 
@@ -119,6 +118,19 @@ class Classifier(Module):
         model.meta = json.loads(str(arrays["meta"]))
         return model.eval()
 
+    def adapt(self, images, scaler):
+        """Images min-max scaled by `scaler` (a dataset's) -> the same motions in this classifier's scaling.
+
+        Datasets fit their own ranges, so one motion gives slightly different pixels in two datasets;
+        the network has only seen its training data's scaling. Shapes: (N, 3, H, W) -> same.
+        """
+        own = self.meta.get("scaler")
+        if own is None or scaler is None or scaler.to_dict() == own:
+            return images
+        from minigan.data.tssi import Scaler
+
+        return rescale_images(images, scaler, Scaler.from_dict(own))
+
     def check_dataset(self, dataset):
         """A ValueError when `dataset`'s classes or joint order differ from the training data's."""
         actions = self.meta.get("actions")
@@ -130,6 +142,22 @@ class Classifier(Module):
         order = self.meta.get("order")
         if order is not None and str(dataset.order) != order:
             raise ValueError(f"the classifier was trained on '{order}' images, the dataset has '{dataset.order}' images")
+        centre = self.meta.get("centre")
+        if centre is not None and bool(getattr(dataset, "centre", True)) != centre:
+            raise ValueError(f"the classifier was trained on data with centre={centre}, the dataset has centre={dataset.centre}")
+
+
+def rescale_images(images, source, target):
+    """Pseudo-images scaled by the `source` Scaler -> scaled by `target` instead, channel by channel.
+
+    Every TSSI step before the min-max scaling (time resampling, the joint traversal, the bilinear
+    resize) is linear with weights summing to one, so it commutes with a per-channel affine map:
+    undoing one scaling and applying the other on the pixels is exact for positions inside both
+    ranges. The result is clipped to [-1, 1] like every encoded image. Shapes: (N, 3, H, W) -> same.
+    """
+    pixels = np.moveaxis(np.asarray(images), 1, -1)  # (N, H, W, 3): channels last, as Scaler expects
+    out = np.clip(target.transform(source.inverse(pixels)), -1.0, 1.0)  # (N, H, W, 3)
+    return np.ascontiguousarray(np.moveaxis(out, -1, 1))  # (N, 3, H, W)
 
 
 def augment_time(images, rng, max_shift=4.0, max_scale=0.1):
@@ -151,7 +179,8 @@ def evaluate_accuracy(classifier, dataset):
     """Accuracy and per-class accuracy of `classifier` on all of `dataset`'s images."""
     from minigan.metrics import accuracy
 
-    return accuracy(classifier.predict(dataset.images), dataset.labels, dataset.num_classes)
+    images = classifier.adapt(dataset.images, dataset.scaler)
+    return accuracy(classifier.predict(images), dataset.labels, dataset.num_classes)
 
 
 def train_classifier(dataset, epochs=12, batch_size=64, lr=2e-3, width=16, feature_dim=64, dropout=0.2, augment=True,

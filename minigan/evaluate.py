@@ -51,7 +51,7 @@ class RealReference:
         self.n_div, self.n_mm = n_div, n_mm
         keep = np.isin(dataset.labels, self.classes)
         train_mask, test_mask = keep & dataset.is_train, keep & ~dataset.is_train
-        train_feats = classifier.features(dataset.images[train_mask])  # (n_train, F)
+        train_feats = classifier.features(classifier.adapt(dataset.images[train_mask], dataset.scaler))  # (n_train, F)
         train_labels = dataset.labels[train_mask]
         for c in self.classes:
             if np.sum(train_labels == c) < 2:
@@ -62,8 +62,9 @@ class RealReference:
         test_labels = dataset.labels[test_mask]
         if all(np.sum(test_labels == c) >= 2 for c in self.classes):
             images = dataset.images[test_mask]
-            feats = classifier.features(images)
-            self.real = _summary(feats, test_labels, classifier.predict(images), dataset.decode(images),
+            seen = classifier.adapt(images, dataset.scaler)  # what the classifier sees; decoding uses the data's scale
+            feats = classifier.features(seen)
+            self.real = _summary(feats, test_labels, classifier.predict(seen), dataset.decode(images),
                                  self.stats, self.total, self.classes, dataset.num_classes,
                                  np.random.default_rng(seed), n_div, n_mm)
             self.real["samples"] = int(test_mask.sum())
@@ -75,8 +76,9 @@ class RealReference:
         labels = np.repeat(np.asarray(self.classes, np.int64), n_per_class)  # (K * n,)
         images = generate_images(generator, labels, seed=seed)  # (K * n, 3, 64, 64)
         images = np.asarray(images, dtype=self.classifier.dtype)
-        feats = self.classifier.features(images)
-        out = _summary(feats, labels, self.classifier.predict(images), self.dataset.decode(images),
+        seen = self.classifier.adapt(images, self.dataset.scaler)
+        feats = self.classifier.features(seen)
+        out = _summary(feats, labels, self.classifier.predict(seen), self.dataset.decode(images),
                        self.stats, self.total, self.classes, self.dataset.num_classes,
                        np.random.default_rng(seed + 1), self.n_div, self.n_mm)
         out["samples"] = int(len(labels))
@@ -126,10 +128,10 @@ def evaluator(dataset, classifier, n_per_class=250, seed=0, classes=None):
     return evaluate_epoch
 
 
-def _fmt(v):
+def _fmt(v, spec=".4g"):
     if v is None or (isinstance(v, float) and not np.isfinite(v)):
         return "-"
-    return f"{v:.4g}"
+    return format(v, spec)
 
 
 def format_table(results):
@@ -142,7 +144,8 @@ def format_table(results):
         label = f"{info['index']:2d} A{info['action']:03d} {info['name']}"[:44]
         lines.append(f"{label:<44s} {_fmt(gen['fid']['per_class'][i]):>9s} "
                      f"{_fmt(rfid.get('per_class', [None] * (i + 1))[i]):>9s} "
-                     f"{_fmt(gen['accuracy']['per_class'][i]):>8s} {_fmt(racc.get('per_class', [None] * (i + 1))[i]):>8s}")
+                     f"{_fmt(gen['accuracy']['per_class'][i], '.3f'):>8s} "
+                     f"{_fmt(racc.get('per_class', [None] * (i + 1))[i], '.3f'):>8s}")
     rows = [
         ("FID, class average", gen["fid"]["average"], rfid.get("average")),
         ("FID, whole dataset", gen["fid"]["total"], rfid.get("total")),

@@ -135,3 +135,21 @@ def test_train_classifier_command(tiny_dataset, tmp_path, capsys):
     assert Classifier.load(out).meta["epochs"] == 1
     assert main(["train-classifier", "--data", str(tmp_path / "none.npz")]) == 2
     assert "no dataset at" in capsys.readouterr().err
+
+
+def test_rescale_images_matches_encoding_with_the_other_scaler(rng):
+    from minigan.classifier import rescale_images
+    from minigan.data import tssi
+
+    seqs = rng.uniform(-0.4, 0.25, (2, 37, 25, 3))  # (N, T, 25, 3) metres, inside both ranges below
+    a = tssi.Scaler([-1.0, -0.5, -2.0], [1.2, 0.9, 0.3])
+    b = tssi.Scaler([-1.5, -0.8, -1.7], [1.5, 1.1, 1.0])
+    np.testing.assert_allclose(rescale_images(tssi.encode(seqs, a), a, b), tssi.encode(seqs, b), rtol=1e-5, atol=1e-5)
+    model = Classifier(2, width=2, feature_dim=3)
+    model.meta = {"scaler": b.to_dict()}
+    img = tssi.encode(seqs, a)
+    np.testing.assert_allclose(model.adapt(img, a), tssi.encode(seqs, b), rtol=1e-5, atol=1e-5)
+    assert model.adapt(img, b) is img  # its own scaling: untouched
+    # Beyond the target's range, pixels are clipped like an encoded image's.
+    wide = tssi.Scaler([-5.0, -5.0, -5.0], [5.0, 5.0, 5.0])
+    assert np.all(np.abs(rescale_images(np.ones((1, 3, 4, 4), np.float32), wide, b)) <= 1.0)

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from minigan.nn import Conv2d, ConvTranspose2d, gradcheck, rel_error
+import minigan.nn.functional.conv as conv_module
 from minigan.nn.functional.conv import (
     conv2d_backward,
     conv2d_forward,
@@ -149,6 +150,20 @@ def test_transpose_is_adjoint_of_conv(rng):
     assert np.isclose(np.sum(y * dy), np.sum(x * xt), rtol=1e-12)
 
 
+@pytest.mark.parametrize("cls, case", [
+    (Conv2d, ((3, 4, 7, 10), 5, 3, 1, 1, True)),  # O >= C*s*s: im2col of x, col2im into dx
+    (Conv2d, ((3, 3, 7, 10), 4, (3, 2), 2, 1, True)),  # O < C*s*s: shifted output, im2col of dout
+    (ConvTranspose2d, ((3, 4, 5, 7), 3, 4, 2, 1, True)),
+    (ConvTranspose2d, ((3, 2, 5, 7), 5, 3, 1, 1, True)),
+])
+def test_chunk_boundaries(cls, case, rng, torch, monkeypatch):
+    # The kernels walk the grid in column chunks; with 7-column chunks every shifted slice
+    # crosses chunk boundaries, which the one-chunk cases above never do.
+    monkeypatch.setattr(conv_module, "_CHUNK_BYTES", 1)
+    monkeypatch.setattr(conv_module, "_MIN_CHUNK", 7)
+    test_matches_torch_float64(cls, case, rng, torch)
+
+
 def test_kernels_without_bias_return_none(rng):
     x = rng.standard_normal((1, 2, 5, 5))
     out, cache = conv2d_forward(x, rng.standard_normal((3, 2, 3, 3)), None, 1, 1)
@@ -222,9 +237,15 @@ def test_bad_input(cls):
         layer.backward(np.zeros((2, 4, 5, 6)))
 
 
-def test_kernel_larger_than_input_is_a_clear_error():
+def test_kernel_errors_are_clear():
     with pytest.raises(ValueError, match="conv2d_forward.*kernel"):
         conv2d_forward(np.zeros((1, 1, 2, 2)), np.zeros((1, 1, 3, 3)), None, 1, 0)
+    with pytest.raises(ValueError, match=re.escape("conv2d_forward: x has 2 channels but weight expects 3")):
+        conv2d_forward(np.zeros((1, 2, 5, 5)), np.zeros((4, 3, 3, 3)), None, 1, 0)
+    with pytest.raises(ValueError, match="conv_transpose2d_forward.*channels"):
+        conv_transpose2d_forward(np.zeros((1, 2, 5, 5)), np.zeros((3, 4, 3, 3)), None, 1, 0)
+    with pytest.raises(ValueError, match="conv_transpose2d_forward.*not positive"):
+        conv_transpose2d_forward(np.zeros((1, 2, 1, 1)), np.zeros((2, 4, 1, 1)), None, 1, 1)
 
 
 @pytest.mark.parametrize("cls", [Conv2d, ConvTranspose2d])

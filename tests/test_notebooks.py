@@ -16,7 +16,7 @@ OVERRIDES = {
     "01_tssi.ipynb": "N_PER_CLASS = 4",
     "02_layers.ipynb": "",
     "03_training.ipynb": "EPOCHS = 1; N_PER_CLASS = 4; WIDTH = 8; D_WIDTH = 2; DIM_Z = 8; BATCH_SIZE = 8",
-    "04_evaluation.ipynb": "",
+    "04_evaluation.ipynb": "N_PER_CLASS = 40\nGAN_EPOCHS = 1\nN_GENERATED = 20",
 }
 
 NOTEBOOKS = sorted(p.name for p in NBS.glob("*.ipynb"))

@@ -48,7 +48,7 @@ def _mirror_controls(ctrl):
 
 
 def _add_idle(ctrl, t, rng):
-    """Small slow sway of weight, trunk, head and arms, present in every frame of every action."""
+    """Small slow sway of weight, trunk, head and arms, added on top of every action."""
     ctrl["root"] = ctrl["root"] @ rot_z(wobble(t, rng, np.deg2rad(1.5)))
     ctrl["spine_lo"] = ctrl["spine_lo"] @ rot_x(wobble(t, rng, np.deg2rad(2.0)))
     ctrl["head"] = ctrl["head"] @ rot_y(wobble(t, rng, np.deg2rad(8.0))) @ rot_x(wobble(t, rng, np.deg2rad(4.0)))
@@ -114,8 +114,8 @@ def generate_sequence(action, rng=None):
     s_lin = np.clip(t / duration, 0.0, 1.0)
     s = s_lin + warp * np.sin(2 * np.pi * s_lin) / (2 * np.pi)  # monotonic: |warp| < 1
     ctrl = rest_controls(T)
-    _add_idle(ctrl, t, rng)
     builder(Context(t=t, s=s, duration=duration, lengths=lengths, rng=rng), ctrl)
+    _add_idle(ctrl, t, rng)  # after the action, so that no class is stiller than another at rest
     if mirrored:
         ctrl = _mirror_controls(ctrl)
 

@@ -209,7 +209,7 @@ def jump_up(c, ctrl):
 
 
 def nod_head_bow(c, ctrl):
-    """A bow from the hips with the head following, held briefly; or one to three nods of the head."""
+    """A bow from the hips with the head following, held for a moment; or one to three nods of the head."""
     if c.rng.random() < 0.6:
         b = keyframes(c.s, [0.1, 0.45, 0.6, 0.92], [0.0, 1.0, 1.0, 0.0])
         lo, hi = c.deg(20, 45), c.deg(5, 15)

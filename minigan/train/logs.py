@@ -131,7 +131,7 @@ def plot_loss_curves(log, path=None, window=None):
     ax2.set_ylabel("mean probability")
     ax2.set_ylim(0, 1)
     ax2.set_xlabel("iteration")
-    ax1.set_title(f"training curves (moving average over {window} steps)")
+    ax1.set_title("training curves" + (f" (moving average over {window} steps)" if window > 1 else ""))
     fig.tight_layout()
     if path is not None:
         fig.savefig(path, dpi=100)
@@ -171,7 +171,9 @@ def save_sample_grid(generator, codec, path, seed=0, title=None, classes=None, n
         ax.set_axis_off()
         name = f"A{int(codec.actions[c]):03d} {codec.class_names[c]}"
         viz.plot_pose_strip(seq, n_poses=n_poses, ax_or_fig=fig.add_subplot(grid[k, 1]), title=name)
+    height = fig.get_figheight()
+    fig.subplots_adjust(left=0.02, right=0.98, bottom=0.1 / height, top=1 - 0.45 / height, hspace=0.45, wspace=0.05)
     if title:
-        fig.suptitle(title, fontsize=11)
-    fig.savefig(path, dpi=70)
+        fig.suptitle(title, fontsize=11, y=1 - 0.1 / height)
+    fig.savefig(path, dpi=80)
     return path

@@ -1,20 +1,21 @@
-"""Conv2d and ConvTranspose2d as im2col + one matrix product, forward and backward.
+"""Conv2d and ConvTranspose2d, forward and backward, as im2col and BLAS matrix products.
 
 Every convolution here is reduced to a stride-1 convolution on a "grid": the zero-padded input,
-channel-major and flattened to a matrix `(C, N*Hs*Ws)`.
+channel-major and flattened to a matrix `(Cg, N*Hs*Ws)` (an internal layout; inputs and outputs
+are NCHW).
 
 * Stride s > 1 becomes stride 1 by space-to-depth (polyphase): padded row `u*s + a` goes to row
-  `u` of phase `a`, so the input has `C*s*s` channels of size `Hs = ceil(Hp / s)`, and the kernel
-  is split the same way into `C*s*s` channels of size `ceil(k / s)` (zero-padded when s does not
-  divide k). A stride-2 4x4 convolution is then a stride-1 2x2 convolution with 4x the channels.
-* On the flattened grid, the input window of kernel offset (p, q) is the column slice that starts
-  at `p*Ws + q`: im2col is one contiguous slice copy per kernel offset, and col2im one slice add.
+  `u` of phase `a`, so the input has `Cg = C*s*s` channels of size `Hs = ceil(Hp / s)`, and the
+  kernel is split the same way into `Cg` channels of size `ceil(k / s)` (zero-padded when s does
+  not divide k). A stride-2 4x4 convolution is then a stride-1 2x2 convolution with 4x the channels.
+* On the flattened grid, the window of kernel offset (p, q) is the column slice that starts at
+  `p*Ws + q`: im2col is one contiguous slice copy per kernel offset, col2im one slice add.
   Grid positions whose window runs off the row (or the sample) wrap around; their outputs are
-  computed and thrown away by the final crop. Their upstream gradient is set to zero, so they
-  add nothing to any gradient.
+  computed and thrown away by the final crop, and their upstream gradient is set to zero, so
+  they add nothing to any gradient.
 
 ConvTranspose2d's forward is Conv2d's input gradient and its backward is Conv2d's forward plus
-the weight gradient, so both layers are built from the same helpers.
+its weight gradient, so both layers are built from the same helpers.
 All temporaries keep the dtype of the inputs (float32 stays float32).
 """
 from types import SimpleNamespace
@@ -31,8 +32,12 @@ def _pair(v, name):
 
 def _plan(x_shape, w_shape, stride, padding, func):
     """Sizes of a Conv2d of input `x_shape` (N, C, H, W) and weight `w_shape` (O, C, kH, kW)."""
+    if len(x_shape) != 4 or len(w_shape) != 4:
+        raise ValueError(f"{func}: expected x (N, C, H, W) and weight (O, C, kH, kW), got {x_shape} and {w_shape}")
     N, C, H, W = x_shape
-    O, _, kH, kW = w_shape
+    O, C_w, kH, kW = w_shape
+    if C != C_w:
+        raise ValueError(f"{func}: x has {C} channels but weight expects {C_w}: {x_shape} vs {w_shape}")
     sh, sw = _pair(stride, "stride")
     ph, pw = _pair(padding, "padding")
     if min(sh, sw) < 1 or min(ph, pw) < 0:
@@ -123,13 +128,15 @@ def _kernel_from_grid(wk, g):
 # -- the stride-1 convolution on grids, in column chunks ---------------------------------------
 #
 # With S_k the shift by offset k, the grid convolution is y = sum_k W_k S_k x, and
-#     dx = sum_k S_k^T W_k^T dy,        dW_k = dy (S_k x)^T.
-# Each product can shift its input (im2col: K shifted copies, then one matrix product) or shift
-# its output (one matrix product, then K shifted adds, col2im). Copying the side with fewer
-# channels moves less memory, so each function picks by min(O, Cg). Work is done in chunks of
-# grid columns so that the shifted copies stay in cache and no image-sized im2col matrix is built.
+#     dx = sum_k S_k^T W_k^T dy,        dW_k = (S_k^T dy) x^T = dy (S_k x)^T.
+# Each product can shift its input (im2col: K shifted copies, then one matrix product) or its
+# output (one matrix product, then K shifted adds: col2im). Shifting the side with fewer
+# channels moves less memory, so the functions below pick by O < Cg. (In the models O < Cg
+# almost everywhere: stride 2 multiplies Cg by 4, and the generator halves the channels.)
+# Work is split into chunks of grid columns so that the shifted copies stay in cache and
+# reuse the allocator's memory: no image-sized im2col matrix is ever built.
 
-_CHUNK_BYTES = 1 << 23  # about the size of a core's share of the last-level cache
+_CHUNK_BYTES = 1 << 24  # below glibc's 32 MB mmap ceiling, so chunk buffers are recycled
 _MIN_CHUNK = 256
 
 
@@ -150,58 +157,60 @@ def _grid_forward(xflat, wk, g):
     """y = sum_k W_k S_k x on the grid: x (Cg, M+L+M), wk (O, Cg, K) -> y (O, L)."""
     O, Cg, K = wk.shape
     y = np.empty((O, g.L), dtype=xflat.dtype)
-    if Cg <= O:  # im2col of x, one product per chunk
+    if O < Cg:  # one product for all offsets, then K shifted adds of the smaller output
+        wst = np.ascontiguousarray(wk.transpose(2, 0, 1)).reshape(K * O, Cg)  # rows (k, o)
+        for q0, q1 in _chunks(g.L, K * O, xflat.itemsize):
+            z = (wst @ xflat[:, g.M + q0:g.M + q1 + g.span]).reshape(K, O, -1)  # (K, O, m + span)
+            yc = y[:, q0:q1]  # (O, m)
+            yc[...] = z[0, :, :q1 - q0]
+            for k in range(1, K):
+                yc += z[k, :, g.offsets[k]:g.offsets[k] + q1 - q0]
+    else:  # im2col of x, one product per chunk
         wmat = wk.reshape(O, Cg * K)
         for q0, q1 in _chunks(g.L, Cg * K, xflat.itemsize):
             cols = _gather(xflat, g.offsets, q0, q1, g.M)  # (Cg, K, m)
             np.matmul(wmat, cols.reshape(Cg * K, q1 - q0), out=y[:, q0:q1])
-    else:  # one product for all offsets, then shifted adds of the small output
-        wst = np.ascontiguousarray(wk.transpose(2, 0, 1)).reshape(K * O, Cg)
-        for q0, q1 in _chunks(g.L, K * O, xflat.itemsize):
-            z = (wst @ xflat[:, g.M + q0:g.M + q1 + g.span]).reshape(K, O, -1)  # (K, O, m + span)
-            yc = y[:, q0:q1]
-            yc[...] = z[0, :, :q1 - q0]
-            for k in range(1, K):
-                yc += z[k, :, g.offsets[k]:g.offsets[k] + q1 - q0]
     return y
 
 
-def _grid_backward_input(dyflat, wk, g):
-    """dx = sum_k S_k^T W_k^T dy: dy (O, M+L+M), wk (O, Cg, K) -> dx (Cg, M+L+M)."""
-    O, Cg, K = wk.shape
-    dx = np.zeros((Cg, g.L + 2 * g.M), dtype=dyflat.dtype)
-    if O < Cg:  # im2col of dy with the negated offsets, one product per chunk
-        wt = np.ascontiguousarray(wk.transpose(1, 0, 2)).reshape(Cg, O * K)
+def _grid_backward(xflat, dyflat, wk, g, need_dx=True, need_dw=True):
+    """dx (Cg, M+L+M) and dW (O, Cg, K) of `_grid_forward` from dy (O, M+L+M); None when not needed.
+
+    `xflat` may be None when only dx is needed, `wk` None when only dW is needed.
+    """
+    O = dyflat.shape[0]
+    Cg = wk.shape[1] if wk is not None else xflat.shape[0]
+    K = len(g.offsets)
+    dx = np.zeros((Cg, g.L + 2 * g.M), dtype=dyflat.dtype) if need_dx else None
+    if O < Cg:
+        # im2col of dy with the negated offsets (S_k^T dy), shared by both products. dW sums over
+        # every position where a shifted dy can be non-zero: up to L + span.
+        dw = np.zeros((O * K, Cg), dtype=dyflat.dtype) if need_dw else None  # rows (o, k)
+        if need_dx:
+            wt = np.ascontiguousarray(wk.transpose(1, 0, 2)).reshape(Cg, O * K)  # columns (o, k)
         neg = [-off for off in g.offsets]
-        for q0, q1 in _chunks(g.L, O * K, dyflat.itemsize):
-            cols = _gather(dyflat, neg, q0, q1, g.M)  # (O, K, m)
-            np.matmul(wt, cols.reshape(O * K, q1 - q0), out=dx[:, g.M + q0:g.M + q1])
-    else:  # col2im: one product, then shifted adds into dx
+        for q0, q1 in _chunks(g.L + g.span if need_dw else g.L, O * K, dyflat.itemsize):
+            cols = _gather(dyflat, neg, q0, q1, g.M).reshape(O * K, q1 - q0)  # (O*K, m)
+            if need_dx:
+                np.matmul(wt, cols, out=dx[:, g.M + q0:g.M + q1])
+            if need_dw:
+                dw += cols @ xflat[:, g.M + q0:g.M + q1].T
+        if need_dw:
+            dw = np.ascontiguousarray(dw.reshape(O, K, Cg).transpose(0, 2, 1))  # (O, Cg, K)
+        return dx, dw
+    dw = np.zeros((O, Cg * K), dtype=dyflat.dtype) if need_dw else None
+    if need_dx:  # col2im: one product, then shifted adds into dx
         wmt = np.ascontiguousarray(wk.reshape(O, Cg * K).T)  # (Cg*K, O)
         for q0, q1 in _chunks(g.L, Cg * K, dyflat.itemsize):
             dcols = (wmt @ dyflat[:, g.M + q0:g.M + q1]).reshape(Cg, K, q1 - q0)
             for k, off in enumerate(g.offsets):
                 dx[:, g.M + q0 + off:g.M + q1 + off] += dcols[:, k]
-    return dx
-
-
-def _grid_backward_weight(xflat, dyflat, g):
-    """dW_k = dy (S_k x)^T: x (Cg, M+L+M), dy (O, M+L+M) -> (O, Cg, K)."""
-    O, Cg, K = dyflat.shape[0], xflat.shape[0], len(g.offsets)
-    if Cg <= O:  # im2col of x
-        dw = np.zeros((O, Cg * K), dtype=xflat.dtype)
-        for q0, q1 in _chunks(g.L, Cg * K, xflat.itemsize):
+    if need_dw:  # im2col of x
+        for q0, q1 in _chunks(g.L, Cg * K, dyflat.itemsize):
             cols = _gather(xflat, g.offsets, q0, q1, g.M)  # (Cg, K, m)
             dw += dyflat[:, g.M + q0:g.M + q1] @ cols.reshape(Cg * K, q1 - q0).T
-        return dw.reshape(O, Cg, K)
-    # im2col of dy with the negated offsets: dW_k = (S_k^T dy) x^T, summed over every position
-    # where the shifted dy can be non-zero, i.e. up to L + span.
-    dw = np.zeros((O * K, Cg), dtype=xflat.dtype)
-    neg = [-off for off in g.offsets]
-    for q0, q1 in _chunks(g.L + g.span, O * K, xflat.itemsize):
-        cols = _gather(dyflat, neg, q0, q1, g.M)  # (O, K, m)
-        dw += cols.reshape(O * K, q1 - q0) @ xflat[:, g.M + q0:g.M + q1].T
-    return np.ascontiguousarray(dw.reshape(O, K, Cg).transpose(0, 2, 1))  # (O, Cg, K)
+        dw = dw.reshape(O, Cg, K)
+    return dx, dw
 
 
 def _add_bias(out, bias):
@@ -233,14 +242,17 @@ def conv2d_backward(dout, cache):
     """
     g, wk, xflat, has_bias = cache
     dyflat = _out_to_grid(dout, g)  # (O, M + L + M)
-    dweight = _kernel_from_grid(_grid_backward_weight(xflat, dyflat, g), g)  # (O, C, kH, kW)
-    dx = _from_grid(_grid_backward_input(dyflat, wk, g), g)  # (N, C, H, W)
+    dxflat, dwk = _grid_backward(xflat, dyflat, wk, g)
+    dx = _from_grid(dxflat, g)  # (N, C, H, W)
+    dweight = _kernel_from_grid(dwk, g)  # (O, C, kH, kW)
     dbias = dout.sum(axis=(0, 2, 3)) if has_bias else None  # (O,)
     return dx, dweight, dbias
 
 
 def _transpose_plan(x, weight, stride, padding, func):
     """The Conv2d whose input gradient is this ConvTranspose2d: input (N, C_out, H', W'), weight as given."""
+    if x.ndim != 4 or weight.ndim != 4:
+        raise ValueError(f"{func}: expected x (N, C_in, H, W) and weight (C_in, C_out, kH, kW), got {x.shape} and {weight.shape}")
     N, C_in, H, W = x.shape
     C_in_w, C_out, kH, kW = weight.shape
     if C_in != C_in_w:
@@ -268,7 +280,8 @@ def conv_transpose2d_forward(x, weight, bias, stride, padding):
     g = _transpose_plan(x, weight, stride, padding, "conv_transpose2d_forward")
     wk = _kernel_to_grid(weight, g)  # (C_in, C_out*sh*sw, kHs*kWs)
     xflat = _out_to_grid(x, g)  # (C_in, M + L + M): x sits where the Conv2d's output would
-    out = _add_bias(_from_grid(_grid_backward_input(xflat, wk, g), g), bias)  # (N, C_out, H', W')
+    outflat, _ = _grid_backward(None, xflat, wk, g, need_dw=False)  # (C_out*sh*sw, M + L + M)
+    out = _add_bias(_from_grid(outflat, g), bias)  # (N, C_out, H', W')
     return out, (g, wk, xflat, bias is not None)
 
 
@@ -284,6 +297,7 @@ def conv_transpose2d_backward(dout, cache):
     g, wk, xflat, has_bias = cache
     dflat = _to_grid(dout, g)  # (C_out*sh*sw, M + L + M)
     dx = _out_from_grid(_grid_forward(dflat, wk, g), g)  # (N, C_in, H, W)
-    dweight = _kernel_from_grid(_grid_backward_weight(dflat, xflat, g), g)  # (C_in, C_out, kH, kW)
+    _, dwk = _grid_backward(dflat, xflat, None, g, need_dx=False)
+    dweight = _kernel_from_grid(dwk, g)  # (C_in, C_out, kH, kW)
     dbias = dout.sum(axis=(0, 2, 3)) if has_bias else None  # (C_out,)
     return dx, dweight, dbias

@@ -8,7 +8,7 @@ and blends the two neighbours `floor(src)` and `floor(src) + 1` (the second clam
 With an integer scale `s` the output rows split into `s` phases (`dst = s * k + p`); every row of one
 phase has the same offset `(p + 0.5) / s - 0.5` from its source row `k`, hence the same weights. For
 `s = 2` the weights are 0.25 / 0.75. So the fast kernel is a loop over phases with slice arithmetic,
-done along H and then along W (bilinear is separable), and its backward is the transpose: the same
+done along W and then along H (bilinear is separable), and its backward is the transpose: the same
 slices, added the other way.
 """
 import math
@@ -102,8 +102,9 @@ def upsample_forward(x, scale_factor=2, mode="nearest"):
         out = np.broadcast_to(x[:, :, :, None, :, None], (N, C, H, s, W, s))  # (N, C, H, s, W, s)
         out = out.reshape(N, C, H * s, W * s)  # (N, C, H*s, W*s), a copy
     elif mode == "bilinear":
-        out = _lerp_forward(x, s, axis=-2)  # (N, C, H*s, W)
-        out = _lerp_forward(out, s, axis=-1)  # (N, C, H*s, W*s)
+        # W first: the H pass then runs on rows of W*s contiguous values, fewer and longer inner loops.
+        out = _lerp_forward(x, s, axis=-1)  # (N, C, H, W*s)
+        out = _lerp_forward(out, s, axis=-2)  # (N, C, H*s, W*s)
     else:
         raise ValueError(f"upsample_forward: mode must be 'nearest' or 'bilinear', got {mode!r}")
     return out, (x.shape, s, mode)
@@ -117,8 +118,8 @@ def upsample_backward(dout, cache):
     if mode == "nearest":
         # Each source pixel was copied into an s x s block: its gradient is the block's sum.
         return dout.reshape(N, C, H, s, W, s).sum(axis=(3, 5))  # (N, C, H, W)
-    dx = _lerp_backward(dout, s, axis=-1)  # (N, C, H*s, W)
-    return _lerp_backward(dx, s, axis=-2)  # (N, C, H, W)
+    dx = _lerp_backward(dout, s, axis=-2)  # (N, C, H, W*s)
+    return _lerp_backward(dx, s, axis=-1)  # (N, C, H, W)
 
 
 def upsample_naive(x, scale_factor=2, mode="nearest"):
