@@ -158,8 +158,12 @@ def format_table(results):
         ("joint speed, 95th percentile (m/s)", gen["motion"]["p95_mps"], real.get("motion", {}).get("p95_mps")),
     ]
     n_real = real.get("samples")
+
+    def spec(name):
+        return ".3f" if name == "recognition accuracy" else ".4g"
+
     lines += ["", f"{'metric':<44s} {'generated':>10s} {'real':>10s}"]
-    lines += [f"{name:<44s} {_fmt(g):>10s} {_fmt(r):>10s}" for name, g, r in rows]
+    lines += [f"{name:<44s} {_fmt(g, spec(name)):>10s} {_fmt(r, spec(name)):>10s}" for name, g, r in rows]
     lines.append(f"generated: {gen['samples']} samples ({results['config']['n_per_class']} per class); "
                  f"real: {n_real if n_real else 'no'} test samples vs {results['config']['train_samples']} training samples")
     return "\n".join(lines)

@@ -138,10 +138,11 @@ def _kernel_from_grid(wk, g):
 
 _CHUNK_BYTES = 1 << 24  # below glibc's 32 MB mmap ceiling, so chunk buffers are recycled
 _MIN_CHUNK = 256
+_MAX_CHUNK = 1 << 16  # a bound on the strided slices handed to BLAS; longer ones measured slower
 
 
 def _chunks(stop, rows, itemsize):
-    step = max(_MIN_CHUNK, _CHUNK_BYTES // max(1, rows * itemsize))
+    step = min(_MAX_CHUNK, max(_MIN_CHUNK, _CHUNK_BYTES // max(1, rows * itemsize)))
     return ((q0, min(q0 + step, stop)) for q0 in range(0, stop, step))
 
 
@@ -195,8 +196,7 @@ def _grid_backward(xflat, dyflat, wk, g, need_dx=True, need_dw=True):
                 np.matmul(wt, cols, out=dx[:, g.M + q0:g.M + q1])
             if need_dw:
                 dw += cols @ xflat[:, g.M + q0:g.M + q1].T
-        if need_dw:
-            dw = np.ascontiguousarray(dw.reshape(O, K, Cg).transpose(0, 2, 1))  # (O, Cg, K)
+        dw = np.ascontiguousarray(dw.reshape(O, K, Cg).transpose(0, 2, 1)) if need_dw else None  # (O, Cg, K)
         return dx, dw
     dw = np.zeros((O, Cg * K), dtype=dyflat.dtype) if need_dw else None
     if need_dx:  # col2im: one product, then shifted adds into dx
