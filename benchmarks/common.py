@@ -1,7 +1,6 @@
 """Timing and memory helpers shared by the benchmarks: medians, ratios, peak memory, markdown."""
 import os
 import platform
-import resource
 import subprocess
 import sys
 import time
@@ -28,15 +27,20 @@ def median_ms(fn, repeats=7, warmup=2, setup=None):
 
 
 def peak_rss_mb(code):
-    """Peak resident memory (MB) that `code` adds, run in a fresh interpreter after its imports.
+    """Peak resident memory (MB) that `code`'s `work()` adds, in a fresh interpreter.
 
-    Each framework runs in its own process so one cannot inherit the other's allocations; the
-    snippet must define `setup()` (untimed imports and inputs) and `work()`.
+    Each framework runs in its own process so one cannot inherit the other's allocations. The
+    snippet defines `setup()` (imports, layer, inputs; not counted) and `work()`. Linux resets the
+    high-water mark when 5 is written to /proc/self/clear_refs, so the import's own peak is excluded.
     """
-    script = (
-        "import resource\n" + code +
-        "\nsetup()\nbase = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\nwork()\n"
-        "peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\nprint((peak - base) / 1024)\n"
+    script = code + (
+        "\ndef _kb(field):\n"
+        "    for line in open('/proc/self/status'):\n"
+        "        if line.startswith(field):\n"
+        "            return int(line.split()[1])\n"
+        "setup()\n"
+        "open('/proc/self/clear_refs', 'w').write('5')\n"
+        "base = _kb('VmRSS:')\nwork()\nprint((_kb('VmHWM:') - base) / 1024)\n"
     )
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
     return float(out.stdout.strip().splitlines()[-1])

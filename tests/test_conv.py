@@ -153,6 +153,7 @@ def test_transpose_is_adjoint_of_conv(rng):
 @pytest.mark.parametrize("cls, case", [
     (Conv2d, ((3, 4, 7, 10), 5, 3, 1, 1, True)),  # O >= C*s*s: im2col of x, col2im into dx
     (Conv2d, ((3, 3, 7, 10), 4, (3, 2), 2, 1, True)),  # O < C*s*s: shifted output, im2col of dout
+    (Conv2d, ((3, 2, 7, 10), 3, 4, 2, 1, False)),  # the same with O * offsets >= C*s*s
     (ConvTranspose2d, ((3, 4, 5, 7), 3, 4, 2, 1, True)),
     (ConvTranspose2d, ((3, 2, 5, 7), 5, 3, 1, 1, True)),
 ])

@@ -6,8 +6,7 @@ Shapes:
     x: any shape -> out: the same shape
 """
 from .functional import activation as F
-from .module import Module, check_input
-from .shape import check_dout
+from .module import Module, check_input, check_dout
 
 
 class _Elementwise(Module):

@@ -2,8 +2,7 @@
 import numpy as np
 
 from .functional.batchnorm import batchnorm2d_backward, batchnorm2d_forward
-from .module import Module, Parameter, check_input
-from .shape import check_dout
+from .module import Module, Parameter, check_input, check_dout
 
 
 class BatchNorm2d(Module):

@@ -7,7 +7,7 @@ from .functional.conv import (
     conv_transpose2d_backward,
     conv_transpose2d_forward,
 )
-from .module import Module, Parameter, check_input
+from .module import Module, Parameter, check_dout, check_input
 
 
 def _pair(v):
@@ -53,9 +53,7 @@ class _ConvNd(Module):
 
     def backward(self, dout):
         cache, out_shape = self._take_cache()
-        if not isinstance(dout, np.ndarray) or dout.shape != out_shape:
-            got = dout.shape if isinstance(dout, np.ndarray) else type(dout).__name__
-            raise ValueError(f"{type(self).__name__}.backward: expected dout of shape {out_shape}, got {got}")
+        check_dout(self, dout, out_shape)
         dout = dout.astype(self.weight.dtype, copy=False)
         dx, dweight, dbias = type(self)._backward_kernel(dout, cache)
         self.weight.grad += dweight

@@ -2,8 +2,7 @@
 import numpy as np
 
 from .functional.dropout import dropout_backward, dropout_forward
-from .module import Module, check_input
-from .shape import check_dout
+from .module import Module, check_input, check_dout
 
 
 class Dropout(Module):

@@ -4,8 +4,7 @@ import math
 import numpy as np
 
 from .functional.linear import linear_backward, linear_forward
-from .module import Module, Parameter, check_input
-from .shape import check_dout
+from .module import Module, Parameter, check_input, check_dout
 
 
 class Linear(Module):

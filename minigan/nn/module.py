@@ -281,3 +281,15 @@ def check_input(layer, x, ndim=None, channels=None, dtype=None, name="input"):
     elif x.dtype.type not in FLOAT_DTYPES:
         raise ValueError(f"{label}: {name} dtype must be float32 or float64, got {x.dtype}")
     return x
+
+
+def check_dout(layer, dout, expected_shape):
+    """A ValueError naming the layer and both shapes when `dout` does not match the forward output."""
+    if not isinstance(dout, np.ndarray):
+        raise ValueError(f"{type(layer).__name__}.backward: dout must be a numpy array, got {type(dout).__name__}")
+    if dout.shape != tuple(expected_shape):
+        raise ValueError(
+            f"{type(layer).__name__}.backward: expected dout of shape {tuple(expected_shape)} "
+            f"(the forward output), got {dout.shape}"
+        )
+    return dout

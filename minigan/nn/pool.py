@@ -1,7 +1,6 @@
 """Pooling layers `AvgPool2d`, `MaxPool2d`, `AdaptiveAvgPool2d`, torch's arguments (math in `functional.pool`)."""
 from .functional import pool as F
-from .module import Module, check_input
-from .shape import check_dout
+from .module import Module, check_input, check_dout
 
 
 class _Pool(Module):

@@ -7,8 +7,7 @@ from .functional.resample import (
     upsample_backward,
     upsample_forward,
 )
-from .module import Module, check_input
-from .shape import check_dout
+from .module import Module, check_input, check_dout
 
 
 class Upsample(Module):

@@ -1,4 +1,4 @@
-"""Layers that only rearrange axes: `Reshape` (per sample) and `Flatten`; also `check_dout`.
+"""Layers that only rearrange axes: `Reshape` (per sample) and `Flatten`.
 
 Their backward passes reshape the gradient back to the input's shape.
 """
@@ -6,19 +6,7 @@ import math
 
 import numpy as np
 
-from .module import Module, check_input
-
-
-def check_dout(layer, dout, expected_shape):
-    """A ValueError naming the layer and both shapes when `dout` does not match the forward output."""
-    if not isinstance(dout, np.ndarray):
-        raise ValueError(f"{type(layer).__name__}.backward: dout must be a numpy array, got {type(dout).__name__}")
-    if dout.shape != tuple(expected_shape):
-        raise ValueError(
-            f"{type(layer).__name__}.backward: expected dout of shape {tuple(expected_shape)} "
-            f"(the forward output), got {dout.shape}"
-        )
-    return dout
+from .module import Module, check_dout, check_input
 
 
 class Reshape(Module):

@@ -15,7 +15,7 @@ are NCHW).
   they add nothing to any gradient.
 
 ConvTranspose2d's forward is Conv2d's input gradient and its backward is Conv2d's forward plus
-its weight gradient, so both layers are built from the same helpers.
+its weight gradient, so both layers are built from the same grid functions.
 All temporaries keep the dtype of the inputs (float32 stays float32).
 """
 from types import SimpleNamespace
@@ -194,8 +194,12 @@ def _grid_backward(xflat, dyflat, wk, g, need_dx=True, need_dw=True):
             cols = _gather(dyflat, neg, q0, q1, g.M).reshape(O * K, q1 - q0)  # (O*K, m)
             if need_dx:
                 np.matmul(wt, cols, out=dx[:, g.M + q0:g.M + q1])
-            if need_dw:
+            if need_dw and O * K >= Cg:
                 dw += cols @ xflat[:, g.M + q0:g.M + q1].T
+            elif need_dw:
+                # Same product, transposed: with very few rows in cols (Conv2d(64, 3, 3)), OpenBLAS
+                # was 30x slower on cols @ x.T than on x @ cols.T (measured).
+                dw += (xflat[:, g.M + q0:g.M + q1] @ cols.T).T
         dw = np.ascontiguousarray(dw.reshape(O, K, Cg).transpose(0, 2, 1)) if need_dw else None  # (O, Cg, K)
         return dx, dw
     dw = np.zeros((O, Cg * K), dtype=dyflat.dtype) if need_dw else None
