@@ -30,76 +30,11 @@ from minigan.nn import (
     rel_error,
 )
 from minigan.nn.functional.conv import conv2d_backward, conv2d_forward
+from minigan.models.torch_twin import twin_of
 
 # (generator width, discriminator width, batch, classes): small, and the paper's sizes at batch 2.
 SMALL = dict(g_width=32, d_width=8, batch=3, num_classes=5, dim_z=100)
 PAPER = dict(g_width=512, d_width=64, batch=2, num_classes=60, dim_z=100)
-
-
-# -- torch twins ------------------------------------------------------------------------------
-def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", deconv=False):
-    nn = torch.nn
-
-    class TorchGenerator(nn.Module):
-        def __init__(self):
-            super().__init__()
-            self.project = nn.Conv2d(dim_z + num_classes, 16 * width, 1, bias=False)
-            self.reshape = nn.Unflatten(1, (width, 4, 4))
-            ch = [width, width // 2, width // 4, width // 8, 3]
-            blocks = []
-            for i in range(4):
-                if deconv:
-                    layers = [nn.ConvTranspose2d(ch[i], ch[i + 1], 4, 2, 1, bias=False)]
-                else:
-                    layers = [nn.Upsample(scale_factor=2, mode=upsample), nn.ReflectionPad2d(1),
-                              nn.Conv2d(ch[i], ch[i + 1], 3, bias=False)]
-                layers += [nn.Tanh()] if i == 3 else [nn.BatchNorm2d(ch[i + 1]), nn.ReLU()]
-                blocks.append(nn.Sequential(*layers))
-            self.blocks = nn.Sequential(*blocks)
-
-        def forward(self, z, labels):
-            y = nn.functional.one_hot(labels, num_classes).to(z.dtype)
-            h = self.project(torch.cat([z, y], dim=1)[:, :, None, None])
-            return self.blocks(self.reshape(h.flatten(1)))
-
-    return TorchGenerator()
-
-
-def torch_discriminator(torch, num_classes, width):
-    nn = torch.nn
-
-    class TorchDiscriminator(nn.Module):
-        def __init__(self):
-            super().__init__()
-            w = width
-            self.stem = nn.Conv2d(3 + num_classes, w, 4, 2, 1, bias=False)
-            self.stem_act = nn.LeakyReLU(0.2)
-            self.blocks = nn.Sequential(*[
-                nn.Sequential(nn.Conv2d(w * 2**b, w * 2 ** (b + 1), 4, 2, 1, bias=False),
-                              nn.BatchNorm2d(w * 2 ** (b + 1)), nn.LeakyReLU(0.2))
-                for b in range(3)
-            ])
-            self.head = nn.Sequential(nn.Conv2d(8 * w, 1, 4, 1, 0, bias=False), nn.Sigmoid())
-
-        def forward(self, x, labels):
-            maps = nn.functional.one_hot(labels, num_classes).to(x.dtype)[:, :, None, None]
-            h = torch.cat([x, maps.expand(-1, -1, x.shape[2], x.shape[3])], dim=1)
-            return self.head(self.blocks(self.stem_act(self.stem(h)))).view(-1)
-
-    return TorchDiscriminator()
-
-
-def twin_of(torch, model):
-    """A torch twin of `model` holding the same weights and buffers, in the model's dtype."""
-    if isinstance(model, Discriminator):
-        twin = torch_discriminator(torch, model.num_classes, model.width)
-    else:
-        twin = torch_generator(torch, model.dim_z, model.num_classes, model.width,
-                               upsample=getattr(model, "upsample", "bilinear"),
-                               deconv=isinstance(model, ConvTransposeGenerator))
-    twin = twin.to(torch.float64 if model.dtype == np.float64 else torch.float32)
-    twin.load_state_dict({k: torch.from_numpy(v) for k, v in model.state_dict().items()})
-    return twin
 
 
 def assert_close(ours, theirs, tol=1e-8, what=""):

@@ -1,0 +1,58 @@
+"""One training step (D step then G step) of the `paper` and `tiny` presets, minigan beside torch.
+
+The torch side is the twin of the same models (minigan.models.torch_twin) with the same weights,
+the same batch and the same update order: D on real, D on fake, Adam; then G through the updated
+D, Adam. Both in float32 with the same thread count.
+"""
+import numpy as np
+
+from common import median_ms
+
+
+def _torch_step(torch, tG, tD, opt_g, opt_d, x, y, z):
+    bce = torch.nn.functional.binary_cross_entropy
+    ones, zeros = torch.ones(len(y)), torch.zeros(len(y))
+    opt_d.zero_grad()
+    loss_real = bce(tD(x, y), ones)
+    loss_real.backward()
+    fake = tG(z, y)
+    loss_fake = bce(tD(fake.detach(), y), zeros)
+    loss_fake.backward()
+    opt_d.step()
+    opt_g.zero_grad()
+    bce(tD(fake, y), ones).backward()
+    opt_g.step()
+
+
+def bench_preset(torch, name, repeats, batch=64, num_classes=60):
+    from minigan.nn import BCELoss
+    from minigan.optim import Adam
+    from minigan.models.torch_twin import twin_of
+    from minigan.train.loop import build_models, train_step
+    from minigan.train.presets import get_preset
+
+    config = get_preset(name)
+    rng = np.random.default_rng(0)
+    G, D = build_models(config, num_classes, rng)
+    betas = (config.beta1, config.beta2)
+    opt_g, opt_d = Adam(G.parameters(), lr=config.lr, betas=betas), Adam(D.parameters(), lr=config.lr, betas=betas)
+    tG, tD = twin_of(torch, G), twin_of(torch, D)
+    topt_g = torch.optim.Adam(tG.parameters(), lr=config.lr, betas=betas)
+    topt_d = torch.optim.Adam(tD.parameters(), lr=config.lr, betas=betas)
+
+    x = rng.uniform(-1, 1, (batch, 3, 64, 64)).astype(np.float32)
+    y = rng.integers(0, num_classes, batch)
+    z = rng.standard_normal((batch, config.dim_z)).astype(np.float32)
+    tx, ty, tz = torch.from_numpy(x), torch.from_numpy(y), torch.from_numpy(z)
+    criterion = BCELoss()
+    ours = median_ms(lambda: train_step(G, D, opt_g, opt_d, criterion, x, y, z), repeats, warmup=1)
+    theirs = median_ms(lambda: _torch_step(torch, tG, tD, topt_g, topt_d, tx, ty, tz), repeats, warmup=1)
+    return ours, theirs
+
+
+def run(torch, repeats=7, progress=print):
+    rows = []
+    for name in ("paper", "tiny"):
+        progress(f"  {name}")
+        rows.append((name,) + bench_preset(torch, name, repeats))
+    return rows
