@@ -69,7 +69,8 @@ def run(args):
     print(f"demo finished in {time.perf_counter() - start:.0f} s ({result.epoch} epochs, {result.iteration} steps)")
     print(f"run folder:     {out}")
     print(f"loss curves:    {out / 'loss_curves.png'}")
-    print(f"sample grids:   {out / 'samples'} (one per epoch)")
+    every = "every epoch" if config.sample_every == 1 else f"every {config.sample_every} epochs and the last"
+    print(f"sample grids:   {out / 'samples'} ({every})")
     print(f"per action:     {out / 'by_action'} ({len(written)} strips: generated above real"
           f"{', with GIFs' if not args.no_gif else ''})")
     print(f"more samples:   minigan sample --checkpoint {out} --action {int(dataset.actions[0])} --n 8")

@@ -75,10 +75,10 @@ PRESETS = {
     # Appendix A and section 3.5: 2.86 M + 2.83 M parameters, batch 64, Adam 2e-4, 200 epochs.
     "paper": TrainConfig(preset="paper"),
     # The embedded synthetic motions on 2 CPU cores, data preparation included, in under 10 minutes.
-    # G's widths 64 -> 32 -> 16 -> 8 -> 3 meet D's 8 -> 16 -> 32 -> 64 at equal strength. 480 steps;
+    # G's widths 64 -> 32 -> 16 -> 8 -> 3 meet D's 8 -> 16 -> 32 -> 64 at equal strength. 1000 steps;
     # lr 5e-4 (one of the paper's section 4.5 settings) gets there in them where 2e-4 lags behind.
     "tiny": TrainConfig(preset="tiny", dim_z=32, width=64, d_width=8, batch_size=64, lr=5e-4, epochs=40,
-                        n_per_class=100, sample_every=2),
+                        n_per_class=200, sample_every=2),
 }
 
 
