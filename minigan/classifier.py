@@ -204,7 +204,7 @@ def train_classifier(dataset, epochs=12, batch_size=64, lr=2e-3, width=16, featu
     start = time.perf_counter()
     epoch_iter = range(epochs)
     if progress:
-        from tqdm.auto import tqdm
+        from tqdm import tqdm
 
         epoch_iter = tqdm(epoch_iter, desc="classifier", unit="epoch")
     for epoch in epoch_iter:

@@ -66,3 +66,35 @@ def test_train_then_sample_end_to_end(capsys, tmp_path):
     # Continue the same run for one more epoch.
     assert main(["train", "--resume", str(run), "--epochs", "2", "--no-progress"]) == 0
     assert "trained 2 epochs" in capsys.readouterr().out
+
+
+def test_train_evaluates_with_the_shipped_classifier(capsys, tmp_path):
+    run = tmp_path / "run"
+    assert main(["train", *SMALL, "--out", str(run), "--evaluate-every", "1", "--eval-per-class", "4"]) == 0
+    assert "eval.jsonl" in capsys.readouterr().out
+    from minigan.train.logs import read_eval_log
+
+    records = read_eval_log(run / "eval.jsonl")
+    assert [r["epoch"] for r in records] == [1]
+    assert 0.0 <= records[0]["accuracy"] <= 1.0 and records[0]["fid_total"] > 0
+    assert (run / "fid_curves.png").stat().st_size > 0
+    # A feature network that does not exist is one line, before any training.
+    _one_line_error(capsys, ["train", *SMALL, "--out", str(tmp_path / "r2"), "--evaluate-every", "1",
+                             "--classifier", str(tmp_path / "none.npz")], "no classifier at")
+
+
+def test_demo_writes_every_class_and_evaluate_reads_its_run(capsys, tmp_path):
+    run = tmp_path / "demo"
+    small = [a for a in SMALL if a not in ("--preset", "tiny")]
+    assert main(["demo", "--out", str(run), *small, "--n-samples", "1", "--no-gif"]) == 0
+    out = capsys.readouterr().out
+    assert f"minigan evaluate --checkpoint {run}" in out
+    from minigan.data.synthetic import SYNTHETIC_ACTIONS
+
+    for action in SYNTHETIC_ACTIONS:
+        assert (run / "by_action" / f"A{action:03d}.png").stat().st_size > 0, action
+        assert np.load(run / "by_action" / f"A{action:03d}_generated.npy").shape == (1, 100, 25, 3)
+    assert main(["evaluate", "--checkpoint", str(run), "--n-per-class", "4", "--no-progress"]) == 0
+    table = capsys.readouterr().out
+    assert "FID" in table and "accuracy" in table
+    assert (run / "evaluation.json").is_file()

@@ -10,7 +10,7 @@ import time
 import numpy as np
 
 from minigan.cli import CLIError
-from minigan.commands.train import add_training_options, check_positive, config_from_args
+from minigan.commands.train import add_training_options, check_positive, config_from_args, make_evaluator
 
 
 def add_arguments(parser):
@@ -57,8 +57,9 @@ def run(args):
     start = time.perf_counter()
     dataset = prepare_synthetic(n_per_class=config.n_per_class, seed=config.data_seed, progress=progress)
     print(f"prepared {len(dataset)} synthetic sequences of {dataset.num_classes} actions in {time.perf_counter() - start:.0f} s")
+    evaluate = make_evaluator(config, dataset, args.classifier, args.eval_per_class)
     try:
-        result = train(config, dataset, out, progress=progress)
+        result = train(config, dataset, out, evaluator=evaluate, progress=progress)
     except TrainingDiverged as exc:
         raise CLIError(str(exc)) from None
     if result.interrupted:
@@ -74,4 +75,5 @@ def run(args):
     print(f"per action:     {out / 'by_action'} ({len(written)} strips: generated above real"
           f"{', with GIFs' if not args.no_gif else ''})")
     print(f"more samples:   minigan sample --checkpoint {out} --action {int(dataset.actions[0])} --n 8")
+    print(f"evaluate it:    minigan evaluate --checkpoint {out}")
     return 0

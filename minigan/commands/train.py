@@ -20,6 +20,10 @@ def add_training_options(parser):
     g.add_argument("--upsample", choices=["bilinear", "nearest"], help="upsampling mode of the generator")
     g.add_argument("--n-per-class", type=int, help="synthetic samples per action when no --data is given")
     g.add_argument("--evaluate-every", type=int, help="run the evaluation every N epochs (0: never)")
+    parser.add_argument("--classifier", metavar="PATH.npz",
+                        help="feature network for --evaluate-every (default: the shipped data_samples/classifier.npz)")
+    parser.add_argument("--eval-per-class", type=int, default=250, metavar="N",
+                        help="generated samples per class in each evaluation (default: 250, as in the paper)")
     g.add_argument("--sample-every", type=int, help="write a sample grid every N epochs (0: none; the last epoch always gets one otherwise)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
 
@@ -42,13 +46,27 @@ def check_positive(args, names):
             raise CLIError(f"--{name.replace('_', '-')} must be positive, got {value}")
 
 
-def run_training(config, out, resume=False, progress=True):
+def make_evaluator(config, dataset, classifier=None, n_per_class=250):
+    """The evaluation hook of a run (None when `config.evaluate_every` is 0): FID, accuracy, ... on
+    the features of `classifier` (a path; default: the shipped one), checked against the dataset."""
+    if not config.evaluate_every:
+        return None
+    from minigan.classifier import Classifier, shipped_classifier_path
+    from minigan.evaluate import evaluator
+
+    model = Classifier.load(classifier or shipped_classifier_path())
+    model.check_dataset(dataset)  # a ValueError (one line) before any training time is spent
+    return evaluator(dataset, model, n_per_class=n_per_class, seed=config.seed)
+
+
+def run_training(config, out, resume=False, progress=True, classifier=None, eval_per_class=250):
     """Prepare or load the data, train, print where everything went. Returns the exit status."""
     from minigan.train import TrainingDiverged, load_training_data, train
 
     dataset = load_training_data(config, progress=progress)
+    evaluate = make_evaluator(config, dataset, classifier, eval_per_class)
     try:
-        result = train(config, dataset, out, resume=resume, progress=progress)
+        result = train(config, dataset, out, resume=resume, evaluator=evaluate, progress=progress)
     except TrainingDiverged as exc:
         print(f"minigan train: stopped: {exc}", file=sys.stderr)
         return 1
@@ -62,6 +80,8 @@ def run_training(config, out, resume=False, progress=True):
     print(f"loss log:    {out / 'losses.csv'}")
     print(f"curves:      {out / 'loss_curves.png'}")
     print(f"samples:     {out / 'samples'}/epoch_{result.epoch:03d}.png")
+    if evaluate is not None:
+        print(f"evaluations: {out / 'eval.jsonl'}, curves in {out / 'fid_curves.png'}")
     return 0
 
 
@@ -79,7 +99,7 @@ def run(args):
     from minigan.train import TrainConfig, load_checkpoint
     from minigan.train.checkpoint import checkpoint_path
 
-    check_positive(args, ["epochs", "batch_size", "lr", "width", "d_width", "dim_z", "n_per_class"])
+    check_positive(args, ["epochs", "batch_size", "lr", "width", "d_width", "dim_z", "n_per_class", "eval_per_class"])
     progress = not args.no_progress
     if args.resume:
         fixed = [n for n in ("batch_size", "lr", "beta1", "seed", "width", "d_width", "dim_z", "generator", "upsample",
@@ -91,7 +111,8 @@ def run(args):
         config = TrainConfig.from_dict(ck.config).replace(epochs=args.epochs)
         if args.data:
             config = config.replace(data=str(pathlib.Path(args.data).resolve()))
-        return run_training(config, args.resume, resume=True, progress=progress)
+        return run_training(config, args.resume, resume=True, progress=progress, classifier=args.classifier,
+                            eval_per_class=args.eval_per_class)
     config = config_from_args(args, args.preset)
     if args.data:
         if not pathlib.Path(args.data).is_file():
@@ -100,4 +121,4 @@ def run(args):
     out = pathlib.Path(args.out or f"runs/{config.preset}")
     if checkpoint_path(out).exists():
         raise CLIError(f"{out} already holds a run: continue it with --resume {out}, or choose another --out")
-    return run_training(config, out, progress=progress)
+    return run_training(config, out, progress=progress, classifier=args.classifier, eval_per_class=args.eval_per_class)

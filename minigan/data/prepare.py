@@ -38,7 +38,7 @@ def stratified_split(labels, test_fraction=0.2, rng=None):
 def prepare_sequences(sequences, actions, source, seed=0, test_fraction=0.2, order="tssi", centre=True,
                       progress=True, extra_meta=None):
     """Sequences `(T_i, 25, 3)` with NTU action numbers `(N,)` -> a `PseudoImageDataset` grouped by class."""
-    from tqdm.auto import tqdm
+    from tqdm import tqdm
 
     start = time.perf_counter()
     tssi.resolve_order(order)  # fail early on a bad order name

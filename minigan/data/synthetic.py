@@ -143,7 +143,7 @@ def generate_dataset(n_per_class, actions=None, seed=0, progress=False):
     jobs = [(a, child) for a in actions
             for child in np.random.SeedSequence(seed, spawn_key=(a,)).spawn(int(n_per_class))]
     if progress:
-        from tqdm.auto import tqdm
+        from tqdm import tqdm
         jobs = tqdm(jobs, desc="synthetic sequences", unit="seq")
     sequences = [generate_sequence(a, np.random.default_rng(child)) for a, child in jobs]
     labels = np.repeat(np.asarray(actions, dtype=np.int64), int(n_per_class))

@@ -76,14 +76,20 @@ def truncate_eval_log(path, keep_until_epoch):
 
 def append_eval(path, epoch, iteration, results):
     """One JSON line: the epoch, the iteration and the evaluator's {name: float}."""
-    record = {"epoch": int(epoch), "iteration": int(iteration), **{k: float(v) for k, v in results.items()}}
+    # A metric that is undefined (NaN: e.g. bone-length variation of a collapsed skeleton) is written
+    # as null, so the file stays strict JSON; read_eval_log turns it back into NaN.
+    values = {k: (float(v) if np.isfinite(float(v)) else None) for k, v in results.items()}
+    record = {"epoch": int(epoch), "iteration": int(iteration), **values}
     with open(path, "a") as f:
         f.write(json.dumps(record) + "\n")
 
 
 def read_eval_log(path):
     path = pathlib.Path(path)
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
+    if not path.is_file():
+        return []
+    records = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return [{k: (np.nan if v is None else v) for k, v in r.items()} for r in records]
 
 
 def smooth(values, window):

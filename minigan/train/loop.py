@@ -203,7 +203,7 @@ def train(config, dataset, out, *, resume=False, evaluator=None, on_step=None, p
     With `resume`, `config` may be None (the checkpoint's) or a config whose `epochs` is used.
     Raises TrainingDiverged on a NaN or infinite loss, leaving the last checkpoint untouched.
     """
-    from tqdm.auto import tqdm
+    from tqdm import tqdm
 
     out = pathlib.Path(out)
     path = ckpt_io.checkpoint_path(out)
@@ -286,6 +286,10 @@ def _end_of_epoch(trainer, dataset, out, evaluator):
     logs.plot_loss_curves(out / "losses.csv", out / "loss_curves.png")
     if config.evaluate_every and epoch % config.evaluate_every == 0:
         logs.append_eval(out / "eval.jsonl", epoch, trainer.iteration, evaluator(trainer.G, epoch))
+        if evaluator is not no_evaluation:
+            from minigan.evaluate import plot_fid_curves
+
+            plot_fid_curves(logs.read_eval_log(out / "eval.jsonl"), out / "fid_curves.png")  # Figure 5
 
 
 def _checkpoint_note(path):

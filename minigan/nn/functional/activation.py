@@ -8,7 +8,7 @@ import numpy as np
 
 def relu_forward(x):
     """out = max(x, 0). Returns (out, cache)."""
-    out = np.maximum(x, 0)
+    out = np.maximum(x, x.dtype.type(0))  # a typed zero keeps the loop in x's dtype
     return out, out
 
 
@@ -20,19 +20,27 @@ def relu_backward(dout, cache):
 
 
 def leaky_relu_forward(x, negative_slope=0.01):
-    """out = x for x > 0, negative_slope * x otherwise. Returns (out, cache)."""
-    positive = x > 0
-    # The local slope, 1 or negative_slope, built from the mask in two fused passes (both values
-    # exact: 0 * slope + 1 and 1 * slope + 0); forward and backward are then one multiply each.
-    slope = np.multiply(~positive, negative_slope, dtype=x.dtype)  # like x
-    slope += positive
-    return x * slope, slope
+    """out = x for x > 0, negative_slope * x otherwise. Returns (out, cache): the cache is x itself.
+
+    For a slope s <= 1 this is max(x, s * x) (min for s > 1): two passes at memory speed, where
+    np.where or a mixed bool-float product would be several times slower.
+    """
+    s = x.dtype.type(negative_slope)
+    out = x * s  # like x
+    (np.maximum if s <= 1 else np.minimum)(x, out, out=out)
+    return out, (x, s)
 
 
 def leaky_relu_backward(dout, cache):
-    """dx = dout for x > 0, negative_slope * dout otherwise."""
-    slope = cache
-    return dout * slope
+    """dx = dout for x > 0, negative_slope * dout otherwise (at x == 0 the slope, as torch does)."""
+    x, s = cache
+    # The local slope 1 or s, as b * (1 - s) + s from the 0/1 mask b: exact, since 1 - s + s rounds
+    # to 1, and every pass a plain same-dtype loop. The slope buffer then becomes dx in place.
+    dx = (x > 0).astype(x.dtype)  # like x
+    dx *= x.dtype.type(1) - s
+    dx += s
+    dx *= dout
+    return dx
 
 
 def tanh_forward(x):
