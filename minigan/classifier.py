@@ -94,7 +94,7 @@ class Classifier(Module):
     # -- files ------------------------------------------------------------------------------------
     def save(self, path):
         """Weights, architecture and metadata in one `.npz` (no pickles)."""
-        from minigan.train.checkpoint import write_npz_atomic
+        from minigan.files import write_npz_atomic
 
         config = {"num_classes": self.num_classes, "width": self.width, "feature_dim": self.feature_dim, "dropout": self.dropout}
         arrays = {"format": np.array(FORMAT), "config": np.array(json.dumps(config)), "meta": np.array(json.dumps(self.meta))}

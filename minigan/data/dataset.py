@@ -6,13 +6,12 @@ order and whether sequences were centred.
 """
 import dataclasses
 import json
-import os
 import pathlib
-import tempfile
 
 import numpy as np
 
 from minigan.data import tssi
+from minigan.files import write_npz_atomic
 
 FORMAT = "minigan-pseudo-image-dataset/1"
 
@@ -122,15 +121,7 @@ class PseudoImageDataset:
             "centre": np.array(bool(ds.centre)),
             "meta": np.array(json.dumps(meta, default=_json_default)),
         }
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez(f, **arrays)
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        write_npz_atomic(path, arrays)
         self.meta = meta
         return path
 

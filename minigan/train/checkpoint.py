@@ -16,11 +16,11 @@ atomic: a crash or Ctrl-C while writing leaves the previous checkpoint as it was
 """
 import dataclasses
 import json
-import os
 import pathlib
-import tempfile
 
 import numpy as np
+
+from minigan.files import write_npz_atomic
 
 FORMAT = "minigan-checkpoint/1"
 FILENAME = "checkpoint.npz"
@@ -69,25 +69,6 @@ def codec_from_info(info):
         is_train=np.zeros(0, bool), scaler=tssi.Scaler.from_dict(info["scaler"]), order=info["order"],
         centre=bool(info.get("centre", True)),
     )
-
-
-def write_npz_atomic(path, arrays):
-    """`np.savez(path, **arrays)` through a temporary file in the same folder and `os.replace`."""
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        # Whatever went wrong (a full disk, Ctrl-C), the old file stays and no partial one is left.
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
 
 
 def save_checkpoint(path, ckpt):
