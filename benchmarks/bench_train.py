@@ -56,3 +56,43 @@ def run(torch, repeats=7, progress=print):
         progress(f"  {name}")
         rows.append((name,) + bench_preset(torch, name, repeats))
     return rows
+
+
+def step_memory(preset="paper", batch=64, num_classes=60):
+    """Peak extra resident memory (MB) of one training step, minigan and torch, each in a fresh process."""
+    from common import THREADS, peak_rss_mb
+
+    setup = (
+        "import sys, numpy as np\n"
+        f"sys.path.insert(0, {str(__import__('pathlib').Path(__file__).resolve().parent)!r})\n"
+        "def setup():\n"
+        "    global run\n"
+        "    from minigan.nn import BCELoss\n"
+        "    from minigan.optim import Adam\n"
+        "    from minigan.train.loop import build_models, train_step\n"
+        "    from minigan.train.presets import get_preset\n"
+        f"    config = get_preset({preset!r})\n"
+        "    rng = np.random.default_rng(0)\n"
+        f"    G, D = build_models(config, {num_classes}, rng)\n"
+        "    x = rng.uniform(-1, 1, (%d, 3, 64, 64)).astype(np.float32)\n" % batch +
+        f"    y = rng.integers(0, {num_classes}, {batch})\n"
+        f"    z = rng.standard_normal(({batch}, config.dim_z)).astype(np.float32)\n"
+    )
+    ours = setup + (
+        "    og, od = Adam(G.parameters()), Adam(D.parameters())\n"
+        "    run = lambda: train_step(G, D, og, od, BCELoss(), x, y, z)\n"
+        "def work():\n"
+        "    run()\n"
+    )
+    theirs = setup + (
+        f"    import torch; torch.set_num_threads({THREADS})\n"
+        "    from bench_train import _torch_step\n"
+        "    from minigan.models.torch_twin import twin_of\n"
+        "    tG, tD = twin_of(torch, G), twin_of(torch, D)\n"
+        "    og, od = torch.optim.Adam(tG.parameters()), torch.optim.Adam(tD.parameters())\n"
+        "    tx, ty, tz = torch.from_numpy(x), torch.from_numpy(y), torch.from_numpy(z)\n"
+        "    run = lambda: _torch_step(torch, tG, tD, og, od, tx, ty, tz)\n"
+        "def work():\n"
+        "    run()\n"
+    )
+    return peak_rss_mb(ours), peak_rss_mb(theirs)

@@ -1,6 +1,6 @@
 """Run the benchmarks and write BENCHMARKS.md at the top of the repository.
 
-    python benchmarks/run.py            # layers and training steps (a few minutes on 2 cores)
+    python benchmarks/run.py            # layers and training steps (about ten minutes on 2 cores)
     python benchmarks/run.py --quick    # fewer repeats
 
 minigan and torch CPU are timed in the same process, same thread count, float32. The machines
@@ -18,13 +18,19 @@ from common import THREADS, machine_line, markdown_table, ratio  # noqa: E402
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
+def _args_text(args, kwargs):
+    return "(" + ", ".join([repr(a) for a in args] + [f"{k}={v!r}" for k, v in kwargs.items()]) + ")"
+
+
 def layer_section(torch, repeats):
     import bench_layers
 
     rows = bench_layers.run(torch, repeats)
     table = []
+    kwargs_of = {c[0]: c[3] for c in bench_layers.CASES}
     for label, name, args, shape, of, tf, ob, tb in rows:
-        table.append([label, f"`{name}{args}`", "x".join(map(str, shape)), f"{of:.2f}", f"{tf:.2f}", ratio(of, tf),
+        kwargs = kwargs_of[label]
+        table.append([label, f"`{name}{_args_text(args, kwargs)}`", "x".join(map(str, shape)), f"{of:.2f}", f"{tf:.2f}", ratio(of, tf),
                       f"{ob:.2f}", f"{tb:.2f}", ratio(ob, tb)])
     worst = max(rows, key=lambda r: max(r[4] / r[5], r[6] / r[7]))
     label, shape, ours_mb, torch_mb = bench_layers.heaviest_memory()
@@ -43,23 +49,28 @@ def layer_section(torch, repeats):
 
 
 def train_section(torch, repeats):
-    try:
-        import bench_train
-    except ImportError:
-        return ""
+    import bench_train
+
     rows = bench_train.run(torch, repeats)
     table = [[name, f"{ours:.0f}", f"{theirs:.0f}", ratio(ours, theirs)] for name, ours, theirs in rows]
+    ours_mb, torch_mb = bench_train.step_memory("paper")
     return "\n".join([
         "## One training step (D step then G step, batch 64)",
         "",
+        "The paper preset is Appendix A's model (G width 512, D width 64, 60 classes); tiny is the",
+        "preset `minigan demo` trains. torch runs the twin of the same models with the same weights.",
+        "",
         markdown_table(["preset", "minigan ms", "torch ms", "ratio"], table),
+        "",
+        f"Peak extra resident memory of one `paper` step: minigan {ours_mb:.0f} MB, torch {torch_mb:.0f} MB "
+        "(each in a fresh process after building the models; torch's Adam allocates its moments in that "
+        "first step, minigan's at construction).",
     ])
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="3 repeats instead of 7")
-    parser.add_argument("--only", choices=["layers", "train"], help="run one section")
     parser.add_argument("--out", default=str(ROOT / "BENCHMARKS.md"))
     args = parser.parse_args(argv)
     import torch
@@ -67,12 +78,10 @@ def main(argv=None):
     torch.set_num_threads(THREADS)
     repeats = 3 if args.quick else 7
     sections = []
-    if args.only in (None, "layers"):
-        print("layers:")
-        sections.append(layer_section(torch, repeats))
-    if args.only in (None, "train"):
-        print("training steps:")
-        sections.append(train_section(torch, repeats))
+    print("layers:")
+    sections.append(layer_section(torch, repeats))
+    print("training steps:")
+    sections.append(train_section(torch, repeats))
     header = [
         "# Benchmarks",
         "",
