@@ -53,7 +53,7 @@ def _draw_pose_3d(ax, pose, centre, half):
     ax.set_xlim(centre[0] - half, centre[0] + half)
     ax.set_ylim(centre[2] - half, centre[2] + half)
     ax.set_zlim(centre[1] - half, centre[1] + half)
-    ax.set_box_aspect((1, 1, 1), zoom=1.3)  # equal metres on every axis; zoom trims the 3D margin
+    ax.set_box_aspect((1, 1, 1), zoom=1.8)  # equal metres on every axis; zoom trims the 3D margin
     ax.set_proj_type("ortho")
     ax.view_init(elev=10, azim=-80)
     ax.set_axis_off()
@@ -141,7 +141,7 @@ def save_pose_gif(seq, path, fps=15, title=None):
     ax.set_xlim(mid[0] - half, mid[0] + half)
     ax.set_ylim(mid[2] - half, mid[2] + half)
     ax.set_zlim(mid[1] - half, mid[1] + half)
-    ax.set_box_aspect((1, 1, 1))
+    ax.set_box_aspect((1, 1, 1), zoom=1.5)  # 3D axes leave wide margins by default
     ax.view_init(elev=10, azim=-80)
     ax.set_axis_off()
     if title:
