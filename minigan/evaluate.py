@@ -146,17 +146,7 @@ def format_table(results):
                      f"{_fmt(rfid.get('per_class', [None] * (i + 1))[i]):>9s} "
                      f"{_fmt(gen['accuracy']['per_class'][i], '.3f'):>8s} "
                      f"{_fmt(racc.get('per_class', [None] * (i + 1))[i], '.3f'):>8s}")
-    rows = [
-        ("FID, class average", gen["fid"]["average"], rfid.get("average")),
-        ("FID, whole dataset", gen["fid"]["total"], rfid.get("total")),
-        ("recognition accuracy", gen["accuracy"]["overall"], racc.get("overall")),
-        ("diversity (200 pairs)", gen["diversity"], real.get("diversity")),
-        ("multimodality (20 pairs per class)", gen["multimodality"], real.get("multimodality")),
-        ("bone length std over time (cm)", gen["motion"]["bone_std_cm"], real.get("motion", {}).get("bone_std_cm")),
-        ("bone length coefficient of variation", gen["motion"]["bone_cv"], real.get("motion", {}).get("bone_cv")),
-        ("joint speed, mean (m/s)", gen["motion"]["mean_mps"], real.get("motion", {}).get("mean_mps")),
-        ("joint speed, 95th percentile (m/s)", gen["motion"]["p95_mps"], real.get("motion", {}).get("p95_mps")),
-    ]
+    rows = _summary_rows(gen, real)
     n_real = real.get("samples")
 
     def spec(name):
@@ -167,6 +157,31 @@ def format_table(results):
     lines.append(f"generated: {gen['samples']} samples ({results['config']['n_per_class']} per class); "
                  f"real: {n_real if n_real else 'no'} test samples vs {results['config']['train_samples']} training samples")
     return "\n".join(lines)
+
+
+def format_markdown(results):
+    """The summary of `format_table` as a Markdown table: metric, generated, real held-out data."""
+    gen, real = results["generated"], results["real"] or {}
+    lines = ["| metric | generated | real (test vs train) |", "|---|---|---|"]
+    for name, g, r in _summary_rows(gen, real):
+        spec = ".3f" if name == "recognition accuracy" else ".3g"
+        lines.append(f"| {name} | {_fmt(g, spec)} | {_fmt(r, spec)} |")
+    return "\n".join(lines)
+
+
+def _summary_rows(gen, real):
+    rfid, racc, rmot = real.get("fid", {}), real.get("accuracy", {}), real.get("motion", {})
+    return [
+        ("FID, class average", gen["fid"]["average"], rfid.get("average")),
+        ("FID, whole dataset", gen["fid"]["total"], rfid.get("total")),
+        ("recognition accuracy", gen["accuracy"]["overall"], racc.get("overall")),
+        ("diversity (200 pairs)", gen["diversity"], real.get("diversity")),
+        ("multimodality (20 pairs per class)", gen["multimodality"], real.get("multimodality")),
+        ("bone length std over time (cm)", gen["motion"]["bone_std_cm"], rmot.get("bone_std_cm")),
+        ("bone length coefficient of variation", gen["motion"]["bone_cv"], rmot.get("bone_cv")),
+        ("joint speed, mean (m/s)", gen["motion"]["mean_mps"], rmot.get("mean_mps")),
+        ("joint speed, 95th percentile (m/s)", gen["motion"]["p95_mps"], rmot.get("p95_mps")),
+    ]
 
 
 def plot_fid_curves(records, path=None):

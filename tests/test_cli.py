@@ -98,3 +98,6 @@ def test_demo_writes_every_class_and_evaluate_reads_its_run(capsys, tmp_path):
     table = capsys.readouterr().out
     assert "FID" in table and "accuracy" in table
     assert (run / "evaluation.json").is_file()
+    assert main(["evaluate", "--checkpoint", str(run), "--n-per-class", "4", "--no-progress", "--markdown"]) == 0
+    md = capsys.readouterr().out
+    assert "| metric | generated | real (test vs train) |" in md and "| recognition accuracy |" in md

@@ -16,6 +16,7 @@ def add_arguments(parser):
     parser.add_argument("--seed", type=int, default=0, help="seed of the latent draws and the random pairs (default 0)")
     parser.add_argument("--json", metavar="OUT", help="where to write the results (default RUN/evaluation.json)")
     parser.add_argument("--plot", action="store_true", help="also plot RUN/eval.jsonl's FID curves to RUN/fid_curves.png")
+    parser.add_argument("--markdown", action="store_true", help="print the summary as a Markdown table (for a README)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar while remaking the data")
 
 
@@ -29,15 +30,9 @@ def _real_dataset(args, ck, progress):
             raise CLIError(f"no dataset at {args.data}: run `minigan prepare` first")
         dataset = PseudoImageDataset.load(args.data)
     else:
-        config = TrainConfig.from_dict(ck.config)
-        try:
-            from minigan.train import load_training_data
-        except ImportError:  # older layouts: the synthetic motions of the run's size
-            from minigan.data.prepare import prepare_synthetic
+        from minigan.train import load_training_data
 
-            dataset = prepare_synthetic(n_per_class=config.n_per_class, progress=progress)
-        else:
-            dataset = load_training_data(config, progress=progress)
+        dataset = load_training_data(TrainConfig.from_dict(ck.config), progress=progress)
     if [int(a) for a in dataset.actions] != list(ck.data["actions"]):
         raise CLIError(f"the run was trained on actions {ck.data['actions']}, the data has "
                        f"{[int(a) for a in dataset.actions]}: pass the run's dataset with --data")
@@ -58,7 +53,7 @@ def _finite_or_none(obj):
 
 def run(args):
     from minigan.classifier import Classifier, shipped_classifier_path
-    from minigan.evaluate import evaluate_generator, format_table, plot_fid_curves
+    from minigan.evaluate import evaluate_generator, format_markdown, format_table, plot_fid_curves
     from minigan.train import GANTrainer, load_checkpoint
     from minigan.train.checkpoint import checkpoint_path
 
@@ -72,7 +67,7 @@ def run(args):
     results = evaluate_generator(generator, dataset, classifier, n_per_class=args.n_per_class, seed=args.seed)
     results["checkpoint"] = {"path": str(checkpoint_path(args.checkpoint)), "epoch": ck.epoch, "iteration": ck.iteration}
     print(f"{checkpoint_path(args.checkpoint)}: epoch {ck.epoch}, iteration {ck.iteration}")
-    print(format_table(results))
+    print(format_markdown(results) if args.markdown else format_table(results))
     out = pathlib.Path(args.json) if args.json else run_dir / "evaluation.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     # Strict JSON has no NaN: an undefined number (the CV of zero-length bones) is written as null.
