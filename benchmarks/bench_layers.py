@@ -67,10 +67,6 @@ def bench_layer(torch, name, args, kwargs, shape, repeats):
     tx = torch.from_numpy(x).requires_grad_(True)
     tdy = torch.from_numpy(dy)
 
-    ours_fwd = median_ms(lambda: ours(x), repeats)
-    ours_bwd = median_ms(lambda: ours.backward(dy), repeats, setup=lambda: ours(x))
-    with torch.no_grad():
-        torch_fwd = median_ms(lambda: theirs(tx), repeats)
     state = {}
 
     def torch_setup():
@@ -78,8 +74,21 @@ def bench_layer(torch, name, args, kwargs, shape, repeats):
         theirs.zero_grad(set_to_none=True)
         state["y"] = theirs(tx)
 
-    torch_bwd = median_ms(lambda: state["y"].backward(tdy), repeats, setup=torch_setup)
-    return ours_fwd, torch_fwd, ours_bwd, torch_bwd
+    def torch_fwd():
+        with torch.no_grad():
+            theirs(tx)
+
+    # The four timings take turns, one call each per round, so that a burst of load on the shared
+    # machine hits minigan and torch alike instead of skewing one side's median.
+    rounds = [[], [], [], []]
+    for r in range(repeats + 2):
+        for i, (fn, setup) in enumerate([(lambda: ours(x), None), (torch_fwd, None),
+                                         (lambda: ours.backward(dy), lambda: ours(x)),
+                                         (lambda: state["y"].backward(tdy), torch_setup)]):
+            ms = median_ms(fn, repeats=1, warmup=0, setup=setup)
+            if r >= 2:  # the first two rounds warm up caches and allocators
+                rounds[i].append(ms)
+    return tuple(float(np.median(t)) for t in rounds)  # minigan fwd, torch fwd, minigan bwd, torch bwd
 
 
 def heaviest_memory():

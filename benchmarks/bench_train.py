@@ -45,9 +45,14 @@ def bench_preset(torch, name, repeats, batch=64, num_classes=60):
     z = rng.standard_normal((batch, config.dim_z)).astype(np.float32)
     tx, ty, tz = torch.from_numpy(x), torch.from_numpy(y), torch.from_numpy(z)
     criterion = BCELoss()
-    ours = median_ms(lambda: train_step(G, D, opt_g, opt_d, criterion, x, y, z), repeats, warmup=1)
-    theirs = median_ms(lambda: _torch_step(torch, tG, tD, topt_g, topt_d, tx, ty, tz), repeats, warmup=1)
-    return ours, theirs
+    ours, theirs = [], []
+    for r in range(repeats + 1):  # alternating, so that load on the machine hits both alike
+        t_ours = median_ms(lambda: train_step(G, D, opt_g, opt_d, criterion, x, y, z), repeats=1, warmup=0)
+        t_theirs = median_ms(lambda: _torch_step(torch, tG, tD, topt_g, topt_d, tx, ty, tz), repeats=1, warmup=0)
+        if r:  # the first round warms up
+            ours.append(t_ours)
+            theirs.append(t_theirs)
+    return float(np.median(ours)), float(np.median(theirs))
 
 
 def run(torch, repeats=7, progress=print):

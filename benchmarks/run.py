@@ -70,13 +70,13 @@ def train_section(torch, repeats):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--quick", action="store_true", help="3 repeats instead of 7")
+    parser.add_argument("--quick", action="store_true", help="3 repeats instead of 9")
     parser.add_argument("--out", default=str(ROOT / "BENCHMARKS.md"))
     args = parser.parse_args(argv)
     import torch
 
     torch.set_num_threads(THREADS)
-    repeats = 3 if args.quick else 7
+    repeats = 3 if args.quick else 9
     sections = []
     print("layers:")
     sections.append(layer_section(torch, repeats))
@@ -86,7 +86,7 @@ def main(argv=None):
         "# Benchmarks",
         "",
         f"Measured {datetime.date.today().isoformat()} by `python benchmarks/run.py`"
-        f"{' --quick' if args.quick else ''}; medians of {repeats} runs, float32.",
+        f"{' --quick' if args.quick else ''}; medians of {repeats} runs, minigan and torch taking turns, float32.",
         "",
         f"Machine: {machine_line(torch)}.",
         "",

@@ -5,11 +5,10 @@ Bilinear follows torch's `align_corners=False`: output pixel `dst` reads the sou
     src = (dst + 0.5) / s - 0.5,   clamped at 0,
 
 and blends the two neighbours `floor(src)` and `floor(src) + 1` (the second clamped to the last row).
-With an integer scale `s` the output rows split into `s` phases (`dst = s * k + p`); every row of one
-phase has the same offset `(p + 0.5) / s - 0.5` from its source row `k`, hence the same weights. For
-`s = 2` the weights are 0.25 / 0.75. So the fast kernel is a loop over phases with slice arithmetic,
-done along W and then along H (bilinear is separable), and its backward is the transpose: the same
-slices, added the other way.
+Bilinear is separable: with the (H*s, H) and (W*s, W) interpolation matrices U_H and U_W, each
+image is `U_H @ X @ U_W^T`, and its backward is the transpose, `U_H^T @ dY @ U_W`. The fast kernel
+computes exactly that as two BLAS products over the whole batch, several times faster than slice
+arithmetic over the output phases (measured: 2-10x at the generator's shapes).
 """
 import math
 
@@ -31,60 +30,22 @@ def _check_4d(fname, x):
         raise ValueError(f"{fname}: expected input of shape (N, C, H, W), got {shape}")
 
 
-def _phase_weight(p, s):
-    """(offset < 0, weight of the upper neighbour) for output phase p of scale s."""
-    off = (p + 0.5) / s - 0.5
-    # off < 0: rows read source k-1 and k (weight 1 + off on k); off >= 0: rows k and k+1.
-    return (off < 0.0), (1.0 + off if off < 0.0 else off)
+def interpolation_matrix(n, s, dtype=np.float64):
+    """The (n*s, n) matrix of linear upsampling by `s` along one axis, torch's align_corners=False.
 
-
-def _index(axis, i):
-    """Index tuple selecting `i` on a negative `axis` (-1: W, -2: H) of an array."""
-    return (Ellipsis, i) + (slice(None),) * (-axis - 1)
-
-
-def _lerp_forward(x, s, axis):
-    """Linear upsampling by `s` along `axis` (-1 or -2), torch's align_corners=False."""
-    n = x.shape[axis]
-    at = lambda i: _index(axis, i)  # noqa: E731 - shorthand for indexing along `axis`
-    # Phases get their own axis right after `axis`, so each phase writes a contiguous block of rows
-    # (axis -2) or a strided column set (axis -1); the reshape afterwards interleaves them for free.
-    out_shape = list(x.shape)
-    out_shape.insert(x.ndim + axis + 1, s)
-    out = np.empty(out_shape, dtype=x.dtype)  # (..., n, s[, W])
-    lo, hi = x[at(slice(None, -1))], x[at(slice(1, None))]  # neighbours k and k+1, n-1 each
-    for p in range(s):
-        before, w = _phase_weight(p, s)
-        o = out[(Ellipsis, slice(None), p, slice(None))] if axis == -2 else out[(Ellipsis, p)]  # (..., n[, W])
-        inner = o[at(slice(1, None))] if before else o[at(slice(None, -1))]
-        np.multiply(lo, 1.0 - w, out=inner)
-        inner += w * hi
-        # The border row reads one source row only (src clamped at 0, or its neighbour clamped at n-1).
-        o[at(0 if before else n - 1)] = x[at(0 if before else n - 1)]
-    shape = list(x.shape)
-    shape[axis] = n * s
-    return out.reshape(shape)
-
-
-def _lerp_backward(dout, s, axis):
-    """Transpose of `_lerp_forward`: scatter each phase's gradient back onto its two source rows."""
-    n = dout.shape[axis] // s
-    at = lambda i: _index(axis, i)  # noqa: E731
-    split = list(dout.shape)
-    split[axis : axis + 1 if axis != -1 else None] = [n, s]
-    g_all = dout.reshape(split)  # (..., n, s[, W])
-    dx_shape = list(dout.shape)
-    dx_shape[axis] = n
-    dx = np.zeros(dx_shape, dtype=dout.dtype)
-    lo, hi = dx[at(slice(None, -1))], dx[at(slice(1, None))]
-    for p in range(s):
-        before, w = _phase_weight(p, s)
-        g = g_all[(Ellipsis, slice(None), p, slice(None))] if axis == -2 else g_all[(Ellipsis, p)]
-        inner = g[at(slice(1, None))] if before else g[at(slice(None, -1))]
-        lo += (1.0 - w) * inner
-        hi += w * inner
-        dx[at(0 if before else n - 1)] += g[at(0 if before else n - 1)]
-    return dx
+    Row `dst` holds the weights `1 - l` and `l` of the source rows `floor(src)` and `floor(src) + 1`
+    (clamped to n - 1), with `src = max((dst + 0.5) / s - 0.5, 0)` and `l = src - floor(src)`; for
+    s = 2 the weights are 0.25 / 0.75, and 1 on the border rows.
+    """
+    dst = np.arange(n * s)
+    src = np.maximum((dst + 0.5) * (1.0 / s) - 0.5, 0.0)  # torch multiplies by the reciprocal scale
+    i0 = np.minimum(np.floor(src).astype(np.int64), n - 1)
+    i1 = np.minimum(i0 + 1, n - 1)
+    lam = src - i0
+    U = np.zeros((n * s, n))
+    np.add.at(U, (dst, i0), 1.0 - lam)  # a tiny (n*s, n) matrix: add.at is fine here
+    np.add.at(U, (dst, i1), lam)
+    return U.astype(dtype)
 
 
 def upsample_forward(x, scale_factor=2, mode="nearest"):
@@ -102,9 +63,10 @@ def upsample_forward(x, scale_factor=2, mode="nearest"):
         out = np.broadcast_to(x[:, :, :, None, :, None], (N, C, H, s, W, s))  # (N, C, H, s, W, s)
         out = out.reshape(N, C, H * s, W * s)  # (N, C, H*s, W*s), a copy
     elif mode == "bilinear":
-        # W first: the H pass then runs on rows of W*s contiguous values, fewer and longer inner loops.
-        out = _lerp_forward(x, s, axis=-1)  # (N, C, H, W*s)
-        out = _lerp_forward(out, s, axis=-2)  # (N, C, H*s, W*s)
+        UH, UW = interpolation_matrix(H, s, x.dtype), interpolation_matrix(W, s, x.dtype)
+        out = x.reshape(N * C * H, W) @ UW.T  # (N*C*H, W*s): every row at once, one BLAS product
+        out = np.matmul(UH, out.reshape(N * C, H, W * s))  # (N*C, H*s, W*s)
+        out = out.reshape(N, C, H * s, W * s)
     else:
         raise ValueError(f"upsample_forward: mode must be 'nearest' or 'bilinear', got {mode!r}")
     return out, (x.shape, s, mode)
@@ -118,8 +80,11 @@ def upsample_backward(dout, cache):
     if mode == "nearest":
         # Each source pixel was copied into an s x s block: its gradient is the block's sum.
         return dout.reshape(N, C, H, s, W, s).sum(axis=(3, 5))  # (N, C, H, W)
-    dx = _lerp_backward(dout, s, axis=-2)  # (N, C, H, W*s)
-    return _lerp_backward(dx, s, axis=-1)  # (N, C, H, W)
+    # The transpose of the forward's two products, in reverse order.
+    UH, UW = interpolation_matrix(H, s, dout.dtype), interpolation_matrix(W, s, dout.dtype)
+    dx = np.matmul(UH.T, dout.reshape(N * C, H * s, W * s))  # (N*C, H, W*s)
+    dx = dx.reshape(N * C * H, W * s) @ UW  # (N*C*H, W)
+    return dx.reshape(N, C, H, W)
 
 
 def upsample_naive(x, scale_factor=2, mode="nearest"):
