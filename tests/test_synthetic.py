@@ -164,21 +164,6 @@ def test_classes_differ_by_motion_not_by_a_frame(data):
         assert np.abs(pose - ref).max() < 0.08, a
 
 
-def test_the_motion_fills_most_of_each_sequence(data):
-    # Like NTU's clips, a sequence is cut close around its action: the frames still within 5 cm
-    # (mean over joints) of the first frame before the motion, or of the last frame after it, are
-    # under 0.62 of a sequence for the median of every class. Sitting down, standing up, kicking,
-    # jump up and falling had 0.66-0.72 when up to half of a sequence could be idle.
-    def idle_fraction(s):
-        from_first = np.linalg.norm(s - s[:1], axis=-1).mean(axis=-1)  # (T,)
-        from_last = np.linalg.norm(s - s[-1:], axis=-1).mean(axis=-1)  # (T,)
-        lead_in, lead_out = np.argmax(from_first > 0.05), np.argmax(from_last[::-1] > 0.05)
-        return (lead_in + lead_out) / len(s)
-
-    for a in SYNTHETIC_ACTIONS:
-        assert np.median([idle_fraction(s) for s in _of(data, a)]) < 0.62, a
-
-
 def test_swing_maps_a_onto_b_and_is_a_rotation(rng):
     a = unit(rng.standard_normal(3))
     b = unit(rng.standard_normal((5, 3)))

@@ -25,7 +25,6 @@ SYNTHETIC_ACTIONS = tuple(sorted(ACTIONS))
 MIN_FRAMES, MAX_FRAMES = 60, 150
 _CONTACT_HEIGHT = 0.03  # the lowest joint's height above the floor (Kinect's foot joint)
 _LEFT_HANDED = 0.3
-_MAX_SLACK = 1.3  # longest sequence / the action's length (before the 10 frames at the ends)
 
 # Each bone's rotation is relative to this joint's frame: the parent, except that the forearms
 # are posed in the chest frame and the shins and feet in the pelvis frame.
@@ -106,11 +105,7 @@ def generate_sequence(action, rng=None):
     jitter_scale = rng.uniform(0.6, 1.4)
     duration = d_lo + rng.random() * (d_hi - d_lo)  # seconds
     active = min(int(round(duration * FPS)), MAX_FRAMES - 10)  # frames
-    # The idle lead-in and lead-out take at most ~30% of the action's length (NTU clips are cut
-    # close around the motion), so the motion fills most of every sequence.
-    t_lo = max(MIN_FRAMES, active + 10)
-    t_hi = max(t_lo, min(MAX_FRAMES, int(round(_MAX_SLACK * active)) + 10))
-    T = int(rng.integers(t_lo, t_hi + 1))
+    T = int(rng.integers(max(MIN_FRAMES, active + 10), MAX_FRAMES + 1))
     lead_in = int(round((T - active) * rng.uniform(0.2, 0.8)))
     warp = rng.uniform(-0.5, 0.5)
     mirrored = lateral and rng.random() < _LEFT_HANDED

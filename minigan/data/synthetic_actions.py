@@ -276,7 +276,7 @@ ACTIONS = {
     23: (hand_waving, (2.0, 4.0), True),
     24: (kicking, (1.2, 2.5), True),
     26: (hopping, (2.2, 4.0), True),
-    27: (jump_up, (1.8, 2.6), False),  # crouch to recovery takes 1.6-2.0 s: little idle slack
+    27: (jump_up, (2.0, 3.2), False),
     35: (nod_head_bow, (1.5, 3.5), False),
     38: (salute, (1.8, 3.5), True),
     43: (falling, (1.5, 3.0), False),
