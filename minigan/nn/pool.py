@@ -21,7 +21,26 @@ class _Pool(Module):
         return kernel(dout, cache)
 
 
-class AvgPool2d(_Pool):
+class _WindowPool(_Pool):
+    """kH x kW windows with torch's `(kernel_size, stride=None, padding=0)`; the kernels set the reduction."""
+
+    _forward_kernel = _backward_kernel = None  # set by each subclass
+
+    def __init__(self, kernel_size, stride=None, padding=0):
+        super().__init__()
+        self.kernel_size, self.stride, self.padding = kernel_size, stride if stride is not None else kernel_size, padding
+
+    def forward(self, x):
+        return self._forward(x, type(self)._forward_kernel, self.kernel_size, self.stride, self.padding)
+
+    def backward(self, dout):
+        return self._backward(dout, type(self)._backward_kernel)
+
+    def extra_repr(self):
+        return f"kernel_size={self.kernel_size}, stride={self.stride}, padding={self.padding}"
+
+
+class AvgPool2d(_WindowPool):
     """Mean over kH x kW windows, torch's `nn.AvgPool2d(kernel_size, stride=None, padding=0)`
     (count_include_pad=True, ceil_mode=False).
 
@@ -29,39 +48,17 @@ class AvgPool2d(_Pool):
         x: (N, C, H, W) -> out: (N, C, H', W'),  H' = 1 + (H + 2*padding - kH) // stride
     """
 
-    def __init__(self, kernel_size, stride=None, padding=0):
-        super().__init__()
-        self.kernel_size, self.stride, self.padding = kernel_size, stride if stride is not None else kernel_size, padding
-
-    def forward(self, x):
-        return self._forward(x, F.avg_pool2d_forward, self.kernel_size, self.stride, self.padding)
-
-    def backward(self, dout):
-        return self._backward(dout, F.avg_pool2d_backward)
-
-    def extra_repr(self):
-        return f"kernel_size={self.kernel_size}, stride={self.stride}, padding={self.padding}"
+    _forward_kernel, _backward_kernel = F.avg_pool2d_forward, F.avg_pool2d_backward
 
 
-class MaxPool2d(_Pool):
+class MaxPool2d(_WindowPool):
     """Maximum over kH x kW windows, torch's `nn.MaxPool2d(kernel_size, stride=None, padding=0)`.
 
     Shapes:
         x: (N, C, H, W) -> out: (N, C, H', W'),  H' = 1 + (H + 2*padding - kH) // stride
     """
 
-    def __init__(self, kernel_size, stride=None, padding=0):
-        super().__init__()
-        self.kernel_size, self.stride, self.padding = kernel_size, stride if stride is not None else kernel_size, padding
-
-    def forward(self, x):
-        return self._forward(x, F.max_pool2d_forward, self.kernel_size, self.stride, self.padding)
-
-    def backward(self, dout):
-        return self._backward(dout, F.max_pool2d_backward)
-
-    def extra_repr(self):
-        return f"kernel_size={self.kernel_size}, stride={self.stride}, padding={self.padding}"
+    _forward_kernel, _backward_kernel = F.max_pool2d_forward, F.max_pool2d_backward
 
 
 class AdaptiveAvgPool2d(_Pool):
