@@ -103,16 +103,9 @@ class Classifier(Module):
 
     @classmethod
     def load(cls, path):
-        path = pathlib.Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"no classifier at {path}: train one with `minigan train-classifier`")
-        try:
-            with np.load(path, allow_pickle=False) as f:
-                arrays = {k: f[k] for k in f.files}
-        except Exception as exc:
-            raise ValueError(f"{path} is not a minigan classifier ({type(exc).__name__}: {exc})") from None
-        if str(arrays.get("format", "")) != FORMAT:
-            raise ValueError(f"{path} is not a minigan classifier (no '{FORMAT}' marker)")
+        from minigan.files import read_npz
+
+        arrays = read_npz(path, FORMAT, "classifier", ": train one with `minigan train-classifier`")
         model = cls(**json.loads(str(arrays["config"])))
         model.load_state_dict({k[len("state/"):]: v for k, v in arrays.items() if k.startswith("state/")})
         model.meta = json.loads(str(arrays["meta"]))

@@ -23,3 +23,23 @@ def write_npz_atomic(path, arrays):
             os.unlink(tmp)
         raise
     return path
+
+
+def read_npz(path, format_marker, what, missing_hint=""):
+    """All arrays of an npz written by minigan, checked for its `format` marker.
+
+    `what` names the kind of file in the errors ("checkpoint", "classifier", ...): a missing file is
+    a FileNotFoundError (with `missing_hint` appended), anything unreadable or foreign a one-line
+    ValueError, never a zipfile traceback.
+    """
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no {what} at {path}{missing_hint}")
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            arrays = {k: f[k] for k in f.files}
+    except Exception as exc:  # not a zip, a plain .npy, truncated
+        raise ValueError(f"{path} is not a minigan {what} ({type(exc).__name__}: {exc})") from None
+    if not isinstance(arrays, dict) or str(arrays.get("format", "")) != format_marker:
+        raise ValueError(f"{path} is not a minigan {what} (no '{format_marker}' marker)")
+    return arrays

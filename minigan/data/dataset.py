@@ -11,7 +11,7 @@ import pathlib
 import numpy as np
 
 from minigan.data import tssi
-from minigan.files import write_npz_atomic
+from minigan.files import read_npz, write_npz_atomic
 
 FORMAT = "minigan-pseudo-image-dataset/1"
 
@@ -128,16 +128,7 @@ class PseudoImageDataset:
     @classmethod
     def load(cls, path):
         """Read a dataset written by `save`."""
-        path = pathlib.Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"no prepared dataset at {path}: run `minigan prepare` first")
-        try:
-            with np.load(path, allow_pickle=False) as f:
-                arrays = {k: f[k] for k in f.files}
-        except Exception as exc:  # not a zip, or a plain .npy: say so in one line
-            raise ValueError(f"{path} is not a minigan prepared dataset ({type(exc).__name__}: {exc})") from None
-        if not isinstance(arrays, dict) or str(arrays.get("format", "")) != FORMAT:
-            raise ValueError(f"{path} is not a minigan prepared dataset (no '{FORMAT}' marker)")
+        arrays = read_npz(path, FORMAT, "prepared dataset", ": run `minigan prepare` first")
         return cls(
             images=arrays["images"], labels=arrays["labels"], actions=arrays["actions"],
             class_names=arrays["class_names"].tolist(), is_train=arrays["is_train"],

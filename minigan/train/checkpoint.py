@@ -20,7 +20,7 @@ import pathlib
 
 import numpy as np
 
-from minigan.files import write_npz_atomic
+from minigan.files import read_npz, write_npz_atomic
 
 FORMAT = "minigan-checkpoint/1"
 FILENAME = "checkpoint.npz"
@@ -100,16 +100,7 @@ def _unflatten(arrays, prefix, scalars=False):
 
 def load_checkpoint(path):
     """Read a checkpoint written by `save_checkpoint`; `path` is the file or its run folder."""
-    path = checkpoint_path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no checkpoint at {path}")
-    try:
-        with np.load(path, allow_pickle=False) as f:
-            arrays = {k: f[k] for k in f.files}
-    except Exception as exc:  # not a zip, truncated: one line for the user
-        raise ValueError(f"{path} is not a minigan checkpoint ({type(exc).__name__}: {exc})") from None
-    if str(arrays.get("format", "")) != FORMAT:
-        raise ValueError(f"{path} is not a minigan checkpoint (no '{FORMAT}' marker)")
+    arrays = read_npz(checkpoint_path(path), FORMAT, "checkpoint")
     return Checkpoint(
         generator=_unflatten(arrays, "G"), discriminator=_unflatten(arrays, "D"),
         opt_g=_unflatten(arrays, "opt_g", True), opt_d=_unflatten(arrays, "opt_d", True),
