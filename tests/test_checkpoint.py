@@ -29,7 +29,8 @@ def test_round_trip_restores_every_array_and_counter(trainer, data, tmp_path):
     assert path == tmp_path / "run" / "checkpoint.npz"
     ck = load_checkpoint(tmp_path / "run")
     restored = GANTrainer.from_checkpoint(ck)
-    for a, b in ((trainer.G, restored.G), (trainer.D, restored.D)):
+    assert trainer.config.ema and ck.generator_avg is not None
+    for a, b in ((trainer.G, restored.G), (trainer.D, restored.D), (trainer.G_avg, restored.G_avg)):
         sa, sb = a.state_dict(), b.state_dict()
         assert sa.keys() == sb.keys()
         for k in sa:
@@ -54,10 +55,28 @@ def test_decoding_info_decodes_like_the_dataset(data):
 
 def test_generator_from_the_file_alone_samples_the_same(trainer, data, tmp_path):
     save_checkpoint(tmp_path / "run", trainer.to_checkpoint(codec_info(data)))
-    G = load_generator(tmp_path / "run" / "checkpoint.npz")
     labels = np.array([0, 1, 1])
+    # By default the averaged generator, the one the run's sample grids and evaluations use.
+    G = load_generator(tmp_path / "run" / "checkpoint.npz")
+    expected = sampling.sample(trainer.sampler(), labels, seed=2, codec=data)
+    np.testing.assert_array_equal(sampling.sample(G, labels, seed=2), expected)
+    G = load_generator(tmp_path / "run" / "checkpoint.npz", averaged=False)
     expected = sampling.sample(trainer.G, labels, seed=2, codec=data)
     np.testing.assert_array_equal(sampling.sample(G, labels, seed=2), expected)
+    assert not np.array_equal(trainer.G.project.weight.data, trainer.G_avg.project.weight.data)
+
+
+def test_a_run_without_average_has_none_in_its_checkpoint(data, tmp_path):
+    config = get_preset("tiny", dim_z=8, width=8, d_width=2, batch_size=4, ema=0.0)
+    t = GANTrainer(config, data.num_classes)
+    assert t.G_avg is None and t.sampler() is t.G
+    save_checkpoint(tmp_path / "run", t.to_checkpoint(codec_info(data)))
+    ck = load_checkpoint(tmp_path / "run")
+    assert ck.generator_avg is None
+    assert not any(k.startswith("G_avg/") for k in np.load(tmp_path / "run" / "checkpoint.npz").files)
+    ck.config["ema"] = 0.9  # a config that averages cannot continue from a checkpoint without an average
+    with pytest.raises(ValueError, match="has no averaged generator but its config says ema=0.9"):
+        GANTrainer.from_checkpoint(ck)
 
 
 def test_a_failed_write_keeps_the_previous_file_and_leaves_no_temporary(trainer, data, tmp_path, monkeypatch):

@@ -27,6 +27,8 @@ def tiny(**changes):
 def states(trainer):
     out = {f"G/{k}": v for k, v in trainer.G.state_dict().items()}
     out.update({f"D/{k}": v for k, v in trainer.D.state_dict().items()})
+    assert trainer.G_avg is not None  # the tiny preset averages G: its average must resume exactly too
+    out.update({f"G_avg/{k}": v for k, v in trainer.sampler().state_dict().items()})
     for prefix, opt in (("opt_g", trainer.opt_g), ("opt_d", trainer.opt_d)):
         out.update({f"{prefix}/{k}": np.asarray(v) for k, v in opt.state_dict().items()})
     return out

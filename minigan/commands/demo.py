@@ -65,7 +65,7 @@ def run(args):
     if result.interrupted:
         print(f"interrupted; the checkpoint is saved in {out}: continue with minigan train --resume {out}")
         return 130
-    written = write_class_samples(result.trainer.G, dataset, out / "by_action", n_samples=args.n_samples,
+    written = write_class_samples(result.trainer.sampler(), dataset, out / "by_action", n_samples=args.n_samples,
                                   seed=config.seed, gif=not args.no_gif)
     print(f"demo finished in {time.perf_counter() - start:.0f} s ({result.epoch} epochs, {result.iteration} steps)")
     print(f"run folder:     {out}")

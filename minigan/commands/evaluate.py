@@ -63,7 +63,7 @@ def run(args):
     run_dir = checkpoint_path(args.checkpoint).parent
     classifier = Classifier.load(args.classifier or shipped_classifier_path())
     dataset = _real_dataset(args, ck, progress=not args.no_progress)
-    generator = GANTrainer.from_checkpoint(ck).G
+    generator = GANTrainer.from_checkpoint(ck).sampler()  # the averaged G when the run keeps one
     results = evaluate_generator(generator, dataset, classifier, n_per_class=args.n_per_class, seed=args.seed)
     results["checkpoint"] = {"path": str(checkpoint_path(args.checkpoint)), "epoch": ck.epoch, "iteration": ck.iteration}
     print(f"{checkpoint_path(args.checkpoint)}: epoch {ck.epoch}, iteration {ck.iteration}")

@@ -1,4 +1,5 @@
 """`minigan train`: train the conditional DC-GAN from a preset, or continue a run with --resume."""
+import argparse
 import pathlib
 import sys
 
@@ -18,6 +19,10 @@ def add_training_options(parser):
     g.add_argument("--dim-z", type=int, help="latent dimension (paper: 100)")
     g.add_argument("--generator", choices=["upsample", "convtranspose"], help="upsample + conv (paper) or the DC-GAN baseline")
     g.add_argument("--upsample", choices=["bilinear", "nearest"], help="upsampling mode of the generator")
+    g.add_argument("--d-projection", action=argparse.BooleanOptionalAction, default=None,
+                   help="add the class projection term to D (not in the paper; tiny: on)")
+    g.add_argument("--ema", type=float, metavar="DECAY",
+                   help="sample from an average of G's weights with this decay per step (0: off, the paper; tiny: 0.99)")
     g.add_argument("--n-per-class", type=int, help="synthetic samples per action when no --data is given")
     g.add_argument("--evaluate-every", type=int, help="run the evaluation every N epochs (0: never)")
     parser.add_argument("--classifier", metavar="PATH.npz",
@@ -35,7 +40,7 @@ def config_from_args(args, preset):
         preset, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, beta1=args.beta1, seed=args.seed,
         width=args.width, d_width=args.d_width, dim_z=args.dim_z, generator=args.generator,
         upsample=args.upsample, n_per_class=args.n_per_class, evaluate_every=args.evaluate_every,
-        sample_every=args.sample_every,
+        sample_every=args.sample_every, d_projection=args.d_projection, ema=args.ema,
     )
 
 

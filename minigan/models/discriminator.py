@@ -4,6 +4,9 @@
     -> 3 x [Conv2d(4, 2, 1) -> BatchNorm2d -> LeakyReLU(0.2)]  (w -> 2w -> 4w -> 8w, 32 -> 16 -> 8 -> 4)
     -> Conv2d(8w, 1, 4, 1, 0) -> Sigmoid -> probability (N,) that the image is real
 
+With `projection=True` (not in the paper; see `projection.py`) the logit before the sigmoid also
+gets `< E[label], flatten(h) >` from the last (N, 8w, 4, 4) feature map, a direct class-match score.
+
 The label map is all ones on the label's channel and zero elsewhere, so the first convolution's
 label part never needs the (N, C, 64, 64) tensor: a kernel tap that reads inside the image adds
 its weight, a tap that reads the zero padding adds nothing. For class c and output pixel (i, j)
@@ -14,7 +17,8 @@ with R[i, p] = 1 when input row `i * stride - padding + p` lies inside the image
 exact rewrite (`label_conv2d_forward`); at C = 60 the first layer then does ~1/20 of the multiply-adds.
 
 State-dict keys: `stem.weight`, `blocks.<b>.<layer>.<name>` (b = 0..2), `head.0.weight`, the same
-tree as a torch module with children `stem` (nn.Conv2d), `stem_act`, `blocks`, `head`.
+tree as a torch module with children `stem` (nn.Conv2d), `stem_act`, `blocks`, `head`, and with
+the projection `embed.weight` (nn.Embedding(num_classes, 8w * 16)).
 """
 import numpy as np
 
@@ -22,6 +26,7 @@ from ..nn import BatchNorm2d, Conv2d, LeakyReLU, Module, Sequential, Sigmoid, ch
 from ..nn.functional.conv import conv2d_backward, conv2d_forward
 from .generator import IMAGE_CHANNELS, IMAGE_SIZE, check_labels
 from .init import dcgan_init
+from .projection import ClassProjection
 
 NEGATIVE_SLOPE = 0.2
 
@@ -136,14 +141,15 @@ class Discriminator(Module):
 
     All convolutions are without bias. With the defaults (num_classes=60, width=64) it has
     2,827,008 parameters. Weights are DC-GAN's initialisation drawn from `rng`
-    (default `np.random.default_rng(0)`).
+    (default `np.random.default_rng(0)`). `projection` adds the class-projection term (drawn last
+    from `rng`, so the other weights are the same with and without it).
 
     Shapes:
         x (N, 3, 64, 64), labels (N,) int in [0, num_classes) -> probabilities (N,)
         64 -> 32 (stem) -> 16 -> 8 -> 4 (blocks) -> 1 (head, 4x4 valid conv)
     """
 
-    def __init__(self, num_classes=60, width=64, *, rng=None, dtype=np.float32):
+    def __init__(self, num_classes=60, width=64, projection=False, *, rng=None, dtype=np.float32):
         super().__init__()
         for arg, value in (("num_classes", num_classes), ("width", width)):
             if not isinstance(value, (int, np.integer)) or value < 1:
@@ -165,6 +171,9 @@ class Discriminator(Module):
         )
         self.head = Sequential(Conv2d(8 * w, 1, 4, 1, 0, bias=False, rng=rng, dtype=dtype), Sigmoid())  # (N, 1, 1, 1)
         dcgan_init(self, rng)
+        self.projection = bool(projection)
+        if self.projection:
+            self.embed = ClassProjection(self.num_classes, 8 * w * 4 * 4, rng=rng, dtype=dtype)
 
     @property
     def dtype(self):
@@ -173,7 +182,7 @@ class Discriminator(Module):
     @property
     def config(self):
         """The constructor arguments, to rebuild the model from a checkpoint."""
-        return {"num_classes": self.num_classes, "width": self.width}
+        return {"num_classes": self.num_classes, "width": self.width, "projection": self.projection}
 
     def forward(self, x, labels):
         check_input(self, x, ndim=4, channels=IMAGE_CHANNELS, dtype=self.dtype, name="x")
@@ -184,20 +193,26 @@ class Discriminator(Module):
         labels = check_labels(self, labels, self.num_classes, x.shape[0])
         h = self.stem_act(self.stem(x, labels))  # (N, w, 32, 32)
         h = self.blocks(h)  # (N, 8w, 4, 4)
-        prob = self.head(h)  # (N, 1, 1, 1)
-        self._keep_cache(prob.shape)
+        logit = self.head[0](h)  # (N, 1, 1, 1)
+        if self.projection:
+            logit = logit + self.embed(h.reshape(len(h), -1), labels).reshape(logit.shape)  # (N, 1, 1, 1)
+        prob = self.head[1](logit)  # (N, 1, 1, 1)
+        self._keep_cache((prob.shape, h.shape))
         return prob.reshape(-1)  # (N,)
 
     def backward(self, dprob):
         """dL/d(prob) (N,) -> dL/dx (N, 3, 64, 64); parameter gradients accumulate."""
-        prob_shape = self._take_cache()
+        prob_shape, h_shape = self._take_cache()
         if not isinstance(dprob, np.ndarray) or dprob.shape != prob_shape[:1]:
             raise ValueError(
                 f"Discriminator.backward: expected dprob of shape {prob_shape[:1]}, got {np.shape(dprob)}"
             )
-        dh = self.head.backward(dprob.reshape(prob_shape))  # (N, 8w, 4, 4)
+        dlogit = self.head[1].backward(dprob.reshape(prob_shape))  # (N, 1, 1, 1)
+        dh = self.head[0].backward(dlogit)  # (N, 8w, 4, 4)
+        if self.projection:
+            dh = dh + self.embed.backward(dlogit.reshape(-1)).reshape(h_shape)  # (N, 8w, 4, 4)
         dh = self.blocks.backward(dh)  # (N, w, 32, 32)
         return self.stem.backward(self.stem_act.backward(dh))  # (N, 3, 64, 64)
 
     def extra_repr(self):
-        return f"num_classes={self.num_classes}, width={self.width}"
+        return f"num_classes={self.num_classes}, width={self.width}" + (", projection=True" if self.projection else "")

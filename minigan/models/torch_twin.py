@@ -38,7 +38,7 @@ def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", decon
     return TorchGenerator()
 
 
-def torch_discriminator(torch, num_classes, width):
+def torch_discriminator(torch, num_classes, width, projection=False):
     nn = torch.nn
 
     class TorchDiscriminator(nn.Module):
@@ -53,11 +53,17 @@ def torch_discriminator(torch, num_classes, width):
                 for b in range(3)
             ])
             self.head = nn.Sequential(nn.Conv2d(8 * w, 1, 4, 1, 0, bias=False), nn.Sigmoid())
+            if projection:
+                self.embed = nn.Embedding(num_classes, 8 * w * 4 * 4)
 
         def forward(self, x, labels):
             maps = nn.functional.one_hot(labels, num_classes).to(x.dtype)[:, :, None, None]
             h = torch.cat([x, maps.expand(-1, -1, x.shape[2], x.shape[3])], dim=1)
-            return self.head(self.blocks(self.stem_act(self.stem(h)))).view(-1)
+            h = self.blocks(self.stem_act(self.stem(h)))
+            logit = self.head[0](h).view(-1)
+            if projection:
+                logit = logit + (self.embed(labels) * h.flatten(1)).sum(1)
+            return self.head[1](logit)
 
     return TorchDiscriminator()
 
@@ -65,7 +71,7 @@ def torch_discriminator(torch, num_classes, width):
 def twin_of(torch, model):
     """A torch twin of `model` holding the same weights and buffers, in the model's dtype."""
     if isinstance(model, Discriminator):
-        twin = torch_discriminator(torch, model.num_classes, model.width)
+        twin = torch_discriminator(torch, model.num_classes, model.width, projection=model.projection)
     else:
         twin = torch_generator(torch, model.dim_z, model.num_classes, model.width,
                                upsample=getattr(model, "upsample", "bilinear"),

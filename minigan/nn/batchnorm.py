@@ -40,6 +40,13 @@ class BatchNorm2d(Module):
             # torch keeps these attributes as None: not in the state dict, batch statistics always.
             self.running_mean = self.running_var = self.num_batches_tracked = None
 
+    def reset_running_stats(self):
+        """Running mean 0, running variance 1 and no batches tracked, as torch's method of this name."""
+        if self.track_running_stats:
+            self._set_buffer("running_mean", np.zeros_like(self.running_mean))
+            self._set_buffer("running_var", np.ones_like(self.running_var))
+            self._set_buffer("num_batches_tracked", np.array(0, dtype=np.int64))
+
     def _dtype(self):
         if self.weight is not None:
             return self.weight.data.dtype

@@ -3,6 +3,7 @@
 Keys are flat so that `np.savez` stores them without pickling:
 
     G/<name>, D/<name>          the two state dicts (torch's names)
+    G_avg/<name>                the averaged generator's state dict, when the run averages (`ema`)
     opt_g/<key>, opt_d/<key>    the two Adam states (moments, step, hyper-parameters)
     rng                         JSON of the run generator's `bit_generator.state`
     epoch, iteration            completed epochs and completed steps
@@ -39,6 +40,7 @@ class Checkpoint:
     data: dict
     epoch_order: np.ndarray = None  # None: the checkpoint is at an epoch boundary
     epoch_batch: int = 0
+    generator_avg: dict = None  # None: the run does not average G
 
 
 def checkpoint_path(run):
@@ -74,7 +76,10 @@ def codec_from_info(info):
 def save_checkpoint(path, ckpt):
     """Write `ckpt` (a `Checkpoint`) to `path` atomically; returns the path."""
     arrays = {"format": np.array(FORMAT)}
-    for prefix, state in (("G", ckpt.generator), ("D", ckpt.discriminator), ("opt_g", ckpt.opt_g), ("opt_d", ckpt.opt_d)):
+    states = [("G", ckpt.generator), ("D", ckpt.discriminator), ("opt_g", ckpt.opt_g), ("opt_d", ckpt.opt_d)]
+    if ckpt.generator_avg is not None:
+        states.append(("G_avg", ckpt.generator_avg))
+    for prefix, state in states:
         for key, value in state.items():
             arrays[f"{prefix}/{key}"] = np.asarray(value)
     arrays["rng"] = np.array(json.dumps(ckpt.rng_state))
@@ -107,4 +112,5 @@ def load_checkpoint(path):
         rng_state=json.loads(str(arrays["rng"])), epoch=int(arrays["epoch"]), iteration=int(arrays["iteration"]),
         config=json.loads(str(arrays["config"])), data=json.loads(str(arrays["data"])),
         epoch_order=arrays.get("epoch_order"), epoch_batch=int(arrays["epoch_batch"]),
+        generator_avg=_unflatten(arrays, "G_avg") or None,
     )

@@ -13,8 +13,12 @@ keeps the cache of one forward pass only.
 Every random draw of a run (initial weights, the shuffle of each epoch, every z) comes from one
 `np.random.Generator` seeded with `config.seed`; its state is saved in each checkpoint, so a run that
 is stopped and resumed ends with bit-identical weights to one that never stopped.
+
+With `config.ema` the trainer also keeps an average of G's weights (`average.py`), and sample grids,
+evaluations and the generator a checkpoint is sampled from are that average: `trainer.sampler()`.
 """
 import contextlib
+import copy
 import pathlib
 import signal
 import threading
@@ -24,6 +28,7 @@ import numpy as np
 
 from minigan.train import checkpoint as ckpt_io
 from minigan.train import logs
+from minigan.train.average import standing_statistics, update_average
 from minigan.train.presets import TrainConfig
 
 
@@ -47,7 +52,8 @@ def build_models(config, num_classes, rng):
     from minigan.models import Discriminator
 
     G = build_generator(config, num_classes, rng)
-    D = Discriminator(num_classes=num_classes, width=config.d_width, rng=rng, dtype=np.dtype(config.dtype))
+    D = Discriminator(num_classes=num_classes, width=config.d_width, projection=config.d_projection, rng=rng,
+                      dtype=np.dtype(config.dtype))
     return G, D
 
 
@@ -62,11 +68,13 @@ def load_training_data(config, progress=True):
     return prepare_synthetic(n_per_class=config.n_per_class, seed=config.data_seed, progress=progress)
 
 
-def load_generator(run):
-    """The trained generator of a run folder (or checkpoint file), with its decoding codec attached."""
+def load_generator(run, averaged=True):
+    """The trained generator of a run folder (or checkpoint file), with its decoding codec attached:
+    the averaged one when the run keeps an average (unless `averaged=False`), else G itself."""
     ck = ckpt_io.load_checkpoint(run)
     G = build_generator(TrainConfig.from_dict(ck.config), len(ck.data["actions"]))
-    G.load_state_dict(ck.generator)
+    use_average = averaged and ck.generator_avg is not None
+    G.load_state_dict(ck.generator_avg if use_average else ck.generator)
     G.codec = ckpt_io.codec_from_info(ck.data)
     return G
 
@@ -124,6 +132,9 @@ class GANTrainer:
         self.num_classes = int(num_classes)
         self.rng = np.random.default_rng(config.seed)
         self.G, self.D = build_models(config, self.num_classes, self.rng)
+        # The average starts at G's initial weights; copying draws nothing from the run's generator.
+        self.G_avg = copy.deepcopy(self.G) if config.ema else None
+        self._avg_statistics_stale = True
         betas = (config.beta1, config.beta2)
         self.opt_g = Adam(self.G.parameters(), lr=config.lr, betas=betas)
         self.opt_d = Adam(self.D.parameters(), lr=config.lr, betas=betas)
@@ -135,7 +146,22 @@ class GANTrainer:
 
     def step(self, x, y):
         z = self.rng.standard_normal((len(y), self.config.dim_z)).astype(self.config.dtype)  # (N, dim_z)
-        return train_step(self.G, self.D, self.opt_g, self.opt_d, self.criterion, x, y, z)
+        stats = train_step(self.G, self.D, self.opt_g, self.opt_d, self.criterion, x, y, z)
+        if self.G_avg is not None:
+            update_average(self.G_avg, self.G, self.config.ema)
+            self._avg_statistics_stale = True
+        return stats
+
+    def sampler(self):
+        """The generator to sample and evaluate: the average of G's weights when the run keeps one
+        (its BatchNorm statistics measured for the current weights), otherwise G."""
+        if self.G_avg is None:
+            return self.G
+        if self._avg_statistics_stale:
+            standing_statistics(self.G_avg, seed=self.config.seed)
+            self._avg_statistics_stale = False
+        self.G_avg.codec = self.G.codec
+        return self.G_avg
 
     def to_checkpoint(self, data_info):
         return ckpt_io.Checkpoint(
@@ -143,10 +169,17 @@ class GANTrainer:
             opt_g=self.opt_g.state_dict(), opt_d=self.opt_d.state_dict(),
             rng_state=self.rng.bit_generator.state, epoch=self.epoch, iteration=self.iteration,
             config=self.config.to_dict(), data=data_info, epoch_order=self.epoch_order, epoch_batch=self.epoch_batch,
+            generator_avg=None if self.G_avg is None else self.sampler().state_dict(),
         )
 
     def load_checkpoint(self, ck):
+        if (ck.generator_avg is None) != (self.G_avg is None):
+            has = "has no" if ck.generator_avg is None else "has an"
+            raise ValueError(f"the checkpoint {has} averaged generator but its config says ema={self.config.ema}")
         self.G.load_state_dict(ck.generator)
+        if self.G_avg is not None:
+            self.G_avg.load_state_dict(ck.generator_avg)
+            self._avg_statistics_stale = False  # saved with the statistics of its weights
         self.D.load_state_dict(ck.discriminator)
         self.opt_g.load_state_dict(ck.opt_g)
         self.opt_d.load_state_dict(ck.opt_d)
@@ -281,11 +314,11 @@ def _end_of_epoch(trainer, dataset, out, evaluator):
     """Sample grid, loss curves and evaluation; they come before the checkpoint, which is written last."""
     config, epoch = trainer.config, trainer.epoch
     if config.sample_every and (epoch % config.sample_every == 0 or epoch == config.epochs):
-        logs.save_sample_grid(trainer.G, dataset, out / "samples" / f"epoch_{epoch:03d}.png",
+        logs.save_sample_grid(trainer.sampler(), dataset, out / "samples" / f"epoch_{epoch:03d}.png",
                               seed=config.seed, title=f"epoch {epoch}")
     logs.plot_loss_curves(out / "losses.csv", out / "loss_curves.png")
     if config.evaluate_every and epoch % config.evaluate_every == 0:
-        logs.append_eval(out / "eval.jsonl", epoch, trainer.iteration, evaluator(trainer.G, epoch))
+        logs.append_eval(out / "eval.jsonl", epoch, trainer.iteration, evaluator(trainer.sampler(), epoch))
         if evaluator is not no_evaluation:
             from minigan.evaluate import plot_fid_curves
 

@@ -16,6 +16,9 @@ class TrainConfig:
     `d_width` the discriminator's first layer (64 in the paper: 64 -> 128 -> 256 -> 512 -> 1).
     `n_per_class` and `data_seed` only matter when `data` is empty: the embedded synthetic motions
     are then generated in memory, `n_per_class` per action, and regenerated identically on resume.
+    Two options are not in the paper and are off in its preset: `d_projection` adds the class
+    projection term to D (`models/projection.py`), and `ema` > 0 samples and evaluates an average
+    of G's weights with that decay per step (`train/average.py`).
     """
 
     preset: str = "paper"
@@ -36,6 +39,8 @@ class TrainConfig:
     evaluate_every: int = 0  # 0: no evaluation; the paper computes FID every 50 epochs
     sample_every: int = 1  # epochs between sample grids (0: none); the last epoch always gets one
     dtype: str = "float32"
+    d_projection: bool = False
+    ema: float = 0.0  # decay of the averaged generator; 0: sample from G itself, as the paper
 
     def __post_init__(self):
         for name in ("dim_z", "width", "d_width", "batch_size", "epochs", "n_per_class"):
@@ -55,6 +60,8 @@ class TrainConfig:
             raise ValueError(f"TrainConfig: dtype must be 'float32' or 'float64', got {self.dtype!r}")
         if self.sample_every < 0:
             raise ValueError(f"TrainConfig: sample_every must be 0 (off) or positive, got {self.sample_every}")
+        if not 0 <= self.ema < 1:
+            raise ValueError(f"TrainConfig: ema must lie in [0, 1) (0: off), got {self.ema}")
         if self.evaluate_every < 0:
             raise ValueError(f"TrainConfig: evaluate_every must be 0 (off) or positive, got {self.evaluate_every}")
 
@@ -77,8 +84,10 @@ PRESETS = {
     # The embedded synthetic motions on 2 CPU cores, data preparation included, in under 10 minutes.
     # G's widths 64 -> 32 -> 16 -> 8 -> 3 meet D's 8 -> 16 -> 32 -> 64 at equal strength. 1000 steps;
     # lr 5e-4 (one of the paper's section 4.5 settings) gets there in them where 2e-4 lags behind.
+    # A D this narrow hears the label planes of its input faintly, and G's classes swap from epoch
+    # to epoch: the projection term and the averaged G (decay 0.99, ~4 epochs) make them hold.
     "tiny": TrainConfig(preset="tiny", dim_z=32, width=64, d_width=8, batch_size=64, lr=5e-4, epochs=40,
-                        n_per_class=200, sample_every=2),
+                        n_per_class=200, sample_every=2, d_projection=True, ema=0.99),
 }
 
 
