@@ -50,6 +50,7 @@ def test_standing_statistics_average_the_batch_statistics():
         labels = np.roll(labels, 1)
     standing_statistics(G, seed=7, n_batches=4, batch_size=6)
     assert not G.training and all(m.momentum == 0.1 for m in norms)
+    assert all(m._cache is None for m in G.modules())  # the passes' caches are not kept
     for (mean, var), m in zip(sums, norms):
         np.testing.assert_allclose(m.running_mean, mean, rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(m.running_var, var, rtol=1e-12)

@@ -101,3 +101,18 @@ def test_demo_writes_every_class_and_evaluate_reads_its_run(capsys, tmp_path):
     assert main(["evaluate", "--checkpoint", str(run), "--n-per-class", "4", "--no-progress", "--markdown"]) == 0
     md = capsys.readouterr().out
     assert "| metric | generated | real (test vs train) |" in md and "| recognition accuracy |" in md
+
+
+def test_the_options_beyond_the_paper_reach_the_config(capsys, tmp_path):
+    from minigan.train import load_checkpoint
+
+    run = tmp_path / "plain"
+    assert main(["train", *SMALL, "--no-d-projection", "--ema", "0", "--out", str(run)]) == 0
+    ck = load_checkpoint(run)
+    assert ck.config["d_projection"] is False and ck.config["ema"] == 0 and ck.generator_avg is None
+    assert "embed.weight" not in ck.discriminator
+    run = tmp_path / "tiny"
+    assert main(["train", *SMALL, "--out", str(run)]) == 0  # the tiny preset's own: both on
+    ck = load_checkpoint(run)
+    assert ck.config["d_projection"] is True and ck.config["ema"] == 0.99 and ck.generator_avg is not None
+    _one_line_error(capsys, ["train", *SMALL, "--ema", "1", "--out", str(tmp_path / "bad")], "ema must lie in [0, 1)")

@@ -117,6 +117,12 @@ class Module:
         for p in self.parameters():
             p.grad[...] = 0
 
+    def clear_cache(self):
+        """Drop the forward cache of this module and all below it (memory, when no backward follows)."""
+        for m in self.modules():
+            object.__setattr__(m, "_cache", None)
+        return self
+
     def to(self, dtype):
         """Cast floating parameters and buffers to `dtype` (np.float32 or np.float64), like torch's `.double()`."""
         dtype = np.dtype(dtype)

@@ -52,4 +52,5 @@ def standing_statistics(generator, seed, n_batches=STANDING_BATCHES, batch_size=
             m.momentum = momentum
         for m, mode in modes:
             m.train(mode)
+        generator.clear_cache()  # no backward follows these passes
     return generator
