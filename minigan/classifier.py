@@ -70,13 +70,9 @@ class Classifier(Module):
         """Run `fn` on batches in eval mode (BatchNorm's running statistics, no dropout), modes restored."""
         images = np.asarray(images, dtype=self.dtype)
         check_input(self, images, ndim=4, channels=3)
-        modes = [(m, m.training) for m in self.modules()]
-        self.eval()
-        try:
+        with self.modes_kept():
+            self.eval()
             out = [fn(images[i:i + batch_size]) for i in range(0, len(images), batch_size)]
-        finally:
-            for m, mode in modes:
-                m.train(mode)
         return np.concatenate(out, axis=0) if out else np.zeros((0, self.feature_dim), self.dtype)
 
     def features(self, images, batch_size=256):

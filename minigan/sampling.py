@@ -32,18 +32,12 @@ def generate_images(generator, labels, z=None, seed=0, batch_size=DEFAULT_BATCH_
     if labels.ndim != 1:
         raise ValueError(f"generate_images: expected labels of shape (N,), got shape {labels.shape}")
     z = _latent(generator, len(labels), z, seed, "generate_images")
-    # Remember each module's own flag, so a partly frozen model comes back exactly as it was.
-    modes = [(m, m.training) for m in generator.modules()]
-    generator.eval()
-    try:
+    with generator.modes_kept():
+        generator.eval()
         chunks = [
             generator(z[i : i + batch_size], labels[i : i + batch_size])  # (B, 3, 64, 64)
             for i in range(0, len(labels), batch_size)
         ]
-    finally:
-        # Parents come before their children in modules(), so each child's own flag is set last.
-        for m, mode in modes:
-            m.train(mode)
     if not chunks:
         return np.zeros((0, 3, 64, 64), dtype=generator.dtype)
     return np.concatenate(chunks, axis=0)  # (N, 3, 64, 64)

@@ -90,3 +90,22 @@ def test_sequential_backward_runs_in_reverse_and_needs_a_forward(rng):
     x = rng.standard_normal((3, 3, 6, 5))
     errors = nn.gradcheck(net, x, max_elements=40)
     assert max(errors.values()) < 1e-6
+
+
+def test_modes_kept_gives_every_module_its_own_flag_back():
+    from minigan.nn import BatchNorm2d, ReLU, Sequential
+
+    model = Sequential(Sequential(BatchNorm2d(2), ReLU()), BatchNorm2d(2))
+    model[0][0].eval()  # a partly frozen model
+    before = [m.training for m in model.modules()]
+    with model.modes_kept():
+        model.train()
+        assert all(m.training for m in model.modules())
+    assert [m.training for m in model.modules()] == before
+    try:
+        with model.modes_kept():
+            model.eval()
+            raise RuntimeError("inside the block")
+    except RuntimeError:
+        pass
+    assert [m.training for m in model.modules()] == before  # also when the block raises

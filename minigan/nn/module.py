@@ -9,6 +9,7 @@ Names follow torch exactly, so a state dict moves between the two libraries unch
 parameters and buffers of a module come first, then its children's, joined with dots
 (`0.weight`, `1.running_mean`, `1.num_batches_tracked`).
 """
+import contextlib
 from collections import OrderedDict
 
 import numpy as np
@@ -116,6 +117,18 @@ class Module:
     def zero_grad(self):
         for p in self.parameters():
             p.grad[...] = 0
+
+    @contextlib.contextmanager
+    def modes_kept(self):
+        """`with m.modes_kept(): ...`: every module below `m` gets its own train/eval flag back after
+        the block, so a partly frozen model comes back exactly as it was."""
+        modes = [(m, m.training) for m in self.modules()]
+        try:
+            yield self
+        finally:
+            # Parents come before their children in modules(), so each child's own flag is set last.
+            for m, mode in modes:
+                m.train(mode)
 
     def clear_cache(self):
         """Drop the forward cache of this module and all below it (memory, when no backward follows)."""

@@ -36,21 +36,19 @@ def standing_statistics(generator, seed, n_batches=STANDING_BATCHES, batch_size=
     rng = np.random.default_rng(seed)
     norms = [m for m in generator.modules() if isinstance(m, BatchNorm2d)]
     momenta = [m.momentum for m in norms]
-    modes = [(m, m.training) for m in generator.modules()]
     labels = np.arange(batch_size) % generator.num_classes  # (B,)
-    try:
-        for m in norms:
-            m.reset_running_stats()
-            m.momentum = None  # torch's cumulative average: each batch counts 1 / n_batches
-        generator.train()
-        for _ in range(n_batches):
-            z = rng.standard_normal((batch_size, generator.dim_z)).astype(generator.dtype)  # (B, dim_z)
-            generator(z, labels)
-            labels = np.roll(labels, 1)
-    finally:
-        for m, momentum in zip(norms, momenta):
-            m.momentum = momentum
-        for m, mode in modes:
-            m.train(mode)
-        generator.clear_cache()  # no backward follows these passes
+    with generator.modes_kept():
+        try:
+            for m in norms:
+                m.reset_running_stats()
+                m.momentum = None  # torch's cumulative average: each batch counts 1 / n_batches
+            generator.train()
+            for _ in range(n_batches):
+                z = rng.standard_normal((batch_size, generator.dim_z)).astype(generator.dtype)  # (B, dim_z)
+                generator(z, labels)
+                labels = np.roll(labels, 1)
+        finally:
+            for m, momentum in zip(norms, momenta):
+                m.momentum = momentum
+            generator.clear_cache()  # no backward follows these passes
     return generator
