@@ -21,7 +21,7 @@ STANDING_BATCH_SIZE = 64
 
 def update_average(average, model, decay):
     """In place: every parameter of `average` moves (1 - decay) of the way to `model`'s."""
-    for (name, pa), (_, p) in zip(average.named_parameters(), model.named_parameters()):
+    for pa, p in zip(average.parameters(), model.parameters()):
         pa.data += (1.0 - decay) * (p.data - pa.data)  # the same dtype as the weights
 
 
