@@ -24,7 +24,7 @@ import numpy as np
 
 from minigan.rng import rng_or_default
 
-from ..nn import BatchNorm2d, Conv2d, LeakyReLU, Module, Sequential, Sigmoid, check_input
+from ..nn import BatchNorm2d, Conv2d, LeakyReLU, MinibatchStd, Module, Sequential, Sigmoid, check_input
 from ..nn.functional.conv import conv2d_backward, conv2d_forward
 from .generator import IMAGE_CHANNELS, IMAGE_SIZE, check_labels
 from .init import dcgan_init
@@ -162,7 +162,8 @@ class Discriminator(Module):
         64 -> 32 (stem) -> 16 -> 8 -> 4 (blocks) -> 1 (head, 4x4 valid conv)
     """
 
-    def __init__(self, num_classes=60, width=64, projection=False, *, rng=None, dtype=np.float32):
+    def __init__(self, num_classes=60, width=64, projection=False, minibatch_std=0, *, rng=None,
+                 dtype=np.float32):
         super().__init__()
         for arg, value in (("num_classes", num_classes), ("width", width)):
             if not isinstance(value, (int, np.integer)) or value < 1:
@@ -183,8 +184,11 @@ class Discriminator(Module):
                 for b in range(3)
             ]
         )
-        # (N, 8w, 4, 4) -> (N, 1, 1, 1)
-        self.head = Sequential(Conv2d(8 * w, 1, 4, 1, 0, bias=False, rng=rng, dtype=dtype), Sigmoid())
+        self.minibatch_std = int(minibatch_std)
+        # (N, 8w, 4, 4) [-> (N, 8w + 1, 4, 4) with the minibatch-std channel] -> (N, 1, 1, 1)
+        head_in = 8 * w + (1 if self.minibatch_std else 0)
+        self.head = Sequential(Conv2d(head_in, 1, 4, 1, 0, bias=False, rng=rng, dtype=dtype), Sigmoid())
+        self.mbstd = MinibatchStd(self.minibatch_std) if self.minibatch_std else None
         dcgan_init(self, rng)
         self.projection = bool(projection)
         if self.projection:
@@ -197,7 +201,8 @@ class Discriminator(Module):
     @property
     def config(self):
         """The constructor arguments, to rebuild the model from a checkpoint."""
-        return {"num_classes": self.num_classes, "width": self.width, "projection": self.projection}
+        return {"num_classes": self.num_classes, "width": self.width, "projection": self.projection,
+                "minibatch_std": self.minibatch_std}
 
     def forward(self, x, labels):
         check_input(self, x, ndim=4, channels=IMAGE_CHANNELS, dtype=self.dtype, name="x")
@@ -209,7 +214,7 @@ class Discriminator(Module):
         labels = check_labels(self, labels, self.num_classes, x.shape[0])
         h = self.stem_act(self.stem(x, labels))  # (N, w, 32, 32)
         h = self.blocks(h)  # (N, 8w, 4, 4)
-        logit = self.head[0](h)  # (N, 1, 1, 1)
+        logit = self.head[0](h if self.mbstd is None else self.mbstd(h))  # (N, 1, 1, 1)
         if self.projection:
             logit = logit + self.embed(h.reshape(len(h), -1), labels).reshape(logit.shape)  # (N, 1, 1, 1)
         prob = self.head[1](logit)  # (N, 1, 1, 1)
@@ -227,7 +232,9 @@ class Discriminator(Module):
                 f"Discriminator.backward: expected dprob of shape {prob_shape[:1]}, got {np.shape(dprob)}"
             )
         dlogit = self.head[1].backward(dprob.reshape(prob_shape))  # (N, 1, 1, 1)
-        dh = self.head[0].backward(dlogit)  # (N, 8w, 4, 4)
+        dh = self.head[0].backward(dlogit)  # (N, 8w, 4, 4), or (N, 8w + 1, 4, 4) with the minibatch std
+        if self.mbstd is not None:
+            dh = self.mbstd.backward(dh)  # (N, 8w, 4, 4)
         if self.projection:
             dh = dh + self.embed.backward(dlogit.reshape(-1)).reshape(h_shape)  # (N, 8w, 4, 4)
         dh = self.blocks.backward(dh)  # (N, w, 32, 32)

@@ -131,9 +131,12 @@ class _ConditionalGenerator(Module):
         h = np.concatenate([z, self.one_hot(labels)], axis=1)  # (N, dim_z + C)
         h = self.project(h.reshape(N, -1, 1, 1))  # (N, 16 * width, 1, 1)
         h = self.reshape(h)  # (N, width, 4, 4)
-        out = self.blocks(h)  # (N, 3, 64, 64)
+        out = self._run_blocks(h, labels)  # (N, 3, 64, 64)
         self._keep_cache(out.shape)
         return out
+
+    def _run_blocks(self, h, labels):
+        return self.blocks(h)  # the labels enter at the projection only (the paper)
 
     def backward(self, dout):
         """dL/d(images) (N, 3, 64, 64) -> dL/dz (N, dim_z); parameter gradients accumulate."""
@@ -167,9 +170,11 @@ class Generator(_ConditionalGenerator):
                  dtype=np.float32):
         if upsample not in ("bilinear", "nearest"):
             raise ValueError(f"Generator: upsample must be 'bilinear' or 'nearest', got {upsample!r}")
-        block = functools.partial(upsample_block, mode=upsample)
-        super().__init__(dim_z, num_classes, width, block, rng, dtype)
+        super().__init__(dim_z, num_classes, width, self._make_block(upsample), rng, dtype)
         self.upsample = upsample
+
+    def _make_block(self, mode):
+        return functools.partial(upsample_block, mode=mode)
 
     @property
     def config(self):

@@ -11,6 +11,7 @@ from .dropout import Dropout
 from .gradcheck import gradcheck, numerical_gradient, rel_error
 from .linear import Linear
 from .loss import BCELoss
+from .minibatch_std import MinibatchStd
 from .module import Module, Parameter, Sequential, check_input
 from .pool import AdaptiveAvgPool2d, AvgPool2d, MaxPool2d
 from .resample import ReflectionPad2d, Upsample
@@ -21,4 +22,5 @@ __all__ = [
     "Conv2d", "ConvTranspose2d", "Upsample", "ReflectionPad2d", "BatchNorm2d",
     "ReLU", "LeakyReLU", "Tanh", "Sigmoid", "Reshape", "Flatten", "BCELoss",
     "Linear", "AvgPool2d", "MaxPool2d", "AdaptiveAvgPool2d", "Dropout", "CrossEntropyLoss",
+    "MinibatchStd",
 ]

@@ -5,6 +5,7 @@ from minigan.data.codec import codec_from_info
 from minigan.data.dataset import PseudoImageDataset
 from minigan.data.prepare import prepare_synthetic
 from minigan.models import ConvTransposeGenerator, Discriminator, Generator
+from minigan.models.labelled_generator import LabelledGenerator
 from minigan.train import checkpoint as ckpt_io
 from minigan.train.presets import TrainConfig
 
@@ -12,6 +13,9 @@ from minigan.train.presets import TrainConfig
 def build_generator(config, num_classes, rng=None):
     """The generator of `config` (upsample + conv, or the conv-transpose baseline), drawn from `rng`."""
     dtype = np.dtype(config.dtype)
+    if config.g_labels:
+        return LabelledGenerator(dim_z=config.dim_z, num_classes=num_classes, width=config.width,
+                                 upsample=config.upsample, rng=rng, dtype=dtype)
     if config.generator == "upsample":
         return Generator(dim_z=config.dim_z, num_classes=num_classes, width=config.width,
                          upsample=config.upsample, rng=rng, dtype=dtype)
@@ -22,7 +26,8 @@ def build_generator(config, num_classes, rng=None):
 def build_models(config, num_classes, rng):
     """The generator and discriminator of `config`, initialised from `rng` (G first, then D)."""
     G = build_generator(config, num_classes, rng)
-    D = Discriminator(num_classes=num_classes, width=config.d_width, projection=config.d_projection, rng=rng,
+    D = Discriminator(num_classes=num_classes, width=config.d_width, projection=config.d_projection,
+                      minibatch_std=config.d_mbstd, rng=rng,
                       dtype=np.dtype(config.dtype))
     return G, D
 

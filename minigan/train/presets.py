@@ -29,6 +29,7 @@ class TrainConfig:
     upsample: str = "bilinear"
     batch_size: int = 64
     lr: float = 2e-4  # the paper's
+    lr_d: float = 0.0  # D's own learning rate (two time scales); 0: `lr`, as the paper
     beta1: float = 0.5  # DC-GAN's convention; the paper does not give Adam's betas
     beta2: float = 0.999
     epochs: int = 200
@@ -41,6 +42,10 @@ class TrainConfig:
     dtype: str = "float32"
     d_projection: bool = False
     ema: float = 0.0  # decay of the averaged generator; 0: sample from G itself, as the paper
+    g_labels: bool = False  # the label planes in every generator block (the paper's further work); off
+    d_mbstd: int = 0  # group size of D's minibatch-standard-deviation channel; 0: off
+    bone_weight: float = 0.0  # weight of the bone-stretch penalty in G's loss (`bone_penalty.py`); 0: off
+    d_augment: int = 0  # D sees real and fake images shifted in time by up to this many rows; 0: off
     keep_every: int = 0  # epochs between kept snapshot checkpoints (`snapshots.py`); 0: keep none
 
     def __post_init__(self):
@@ -55,6 +60,8 @@ class TrainConfig:
                              f"got {self.width}")
         if not self.lr > 0:
             raise ValueError(f"TrainConfig: lr must be positive, got {self.lr}")
+        if not self.lr_d >= 0:
+            raise ValueError(f"TrainConfig: lr_d must be 0 (the same as lr) or positive, got {self.lr_d}")
         if self.generator not in GENERATORS:
             raise ValueError(f"TrainConfig: generator must be one of {GENERATORS}, got {self.generator!r}")
         if self.upsample not in ("bilinear", "nearest"):
@@ -66,6 +73,15 @@ class TrainConfig:
                              f"got {self.sample_every}")
         if not 0 <= self.ema < 1:
             raise ValueError(f"TrainConfig: ema must lie in [0, 1) (0: off), got {self.ema}")
+        if self.g_labels and self.generator != "upsample":
+            raise ValueError("TrainConfig: g_labels needs the upsample generator")
+        if self.d_mbstd < 0 or self.d_mbstd == 1:
+            raise ValueError(f"TrainConfig: d_mbstd must be 0 (off) or a group size of 2 or more, "
+                             f"got {self.d_mbstd}")
+        if not self.bone_weight >= 0:
+            raise ValueError(f"TrainConfig: bone_weight must be 0 (off) or positive, got {self.bone_weight}")
+        if not 0 <= self.d_augment < 32:
+            raise ValueError(f"TrainConfig: d_augment must lie in [0, 32) rows (0: off), got {self.d_augment}")
         if self.keep_every < 0:
             raise ValueError(f"TrainConfig: keep_every must be 0 (off) or positive, got {self.keep_every}")
         if self.evaluate_every < 0:
