@@ -53,8 +53,21 @@ def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", decon
     return TorchGenerator()
 
 
-def torch_discriminator(torch, num_classes, width, projection=False):
-    """The twin of `Discriminator` (`projection=True`: with the class projection term).
+def torch_minibatch_std(torch, h, group, eps=1e-8):
+    """`MinibatchStd` in torch: (N, C, H, W) -> (N, C + 1, H, W), sample n in group member n // M."""
+    N = h.shape[0]
+    G = max(1, min(group, N))
+    while N % G:  # the largest group size that divides the batch, as minigan's
+        G -= 1
+    y = h.reshape(G, N // G, -1)  # (G, M, F)
+    s = (y.var(dim=0, unbiased=False) + eps).sqrt().mean(dim=1)  # (M,)
+    plane = s.repeat(G)[:, None, None, None].expand(N, 1, h.shape[2], h.shape[3])  # (N, 1, H, W)
+    return torch.cat([h, plane], dim=1)
+
+
+def torch_discriminator(torch, num_classes, width, projection=False, minibatch_std=0):
+    """The twin of `Discriminator` (`projection=True`: with the class projection term;
+    `minibatch_std`: with the minibatch standard-deviation channel over groups of that size).
 
     Shapes: forward(x (N, 3, 64, 64), labels (N,) int64) -> (N,) probabilities of "real".
     """
@@ -71,7 +84,8 @@ def torch_discriminator(torch, num_classes, width, projection=False):
                               nn.BatchNorm2d(w * 2 ** (b + 1)), nn.LeakyReLU(0.2))
                 for b in range(3)
             ])
-            self.head = nn.Sequential(nn.Conv2d(8 * w, 1, 4, 1, 0, bias=False), nn.Sigmoid())
+            head_in = 8 * w + (1 if minibatch_std else 0)
+            self.head = nn.Sequential(nn.Conv2d(head_in, 1, 4, 1, 0, bias=False), nn.Sigmoid())
             if projection:
                 self.embed = nn.Embedding(num_classes, 8 * w * 4 * 4)
 
@@ -79,7 +93,7 @@ def torch_discriminator(torch, num_classes, width, projection=False):
             maps = nn.functional.one_hot(labels, num_classes).to(x.dtype)[:, :, None, None]
             h = torch.cat([x, maps.expand(-1, -1, x.shape[2], x.shape[3])], dim=1)
             h = self.blocks(self.stem_act(self.stem(h)))
-            logit = self.head[0](h).view(-1)
+            logit = self.head[0](torch_minibatch_std(torch, h, minibatch_std) if minibatch_std else h).view(-1)
             if projection:
                 logit = logit + (self.embed(labels) * h.flatten(1)).sum(1)
             return self.head[1](logit)
@@ -104,7 +118,8 @@ def twins_of_config(torch, config, num_classes):
     """
     G = torch_generator(torch, config.dim_z, num_classes, config.width, upsample=config.upsample,
                         deconv=config.generator == "convtranspose")
-    D = torch_discriminator(torch, num_classes, config.d_width, projection=config.d_projection)
+    D = torch_discriminator(torch, num_classes, config.d_width, projection=config.d_projection,
+                            minibatch_std=config.d_mbstd)
     dtype = getattr(torch, config.dtype)
     return G.to(dtype), D.to(dtype)
 
@@ -112,7 +127,8 @@ def twins_of_config(torch, config, num_classes):
 def twin_of(torch, model):
     """A torch twin of `model` holding the same weights and buffers, in the model's dtype."""
     if isinstance(model, Discriminator):
-        twin = torch_discriminator(torch, model.num_classes, model.width, projection=model.projection)
+        twin = torch_discriminator(torch, model.num_classes, model.width, projection=model.projection,
+                                   minibatch_std=model.minibatch_std)
     else:
         twin = torch_generator(torch, model.dim_z, model.num_classes, model.width,
                                upsample=getattr(model, "upsample", "bilinear"),
