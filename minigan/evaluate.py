@@ -8,6 +8,8 @@ For generated samples (`n_per_class` of each class, 250 by default as in the pap
 * Diversity (200 random pairs) and multimodality (20 pairs per class), mean feature distances.
 * Motion quality of the decoded skeletons: bone-length consistency and joint speeds.
 * Checkerboard energy: the share of the images' spectral energy at period 2 (`metrics/checkerboard.py`).
+* Optionally (`rigid=True`, not in the paper), the motion quality of the same samples decoded rigidly,
+  every bone at the training data's mean length: a separate entry that never replaces the raw one.
 
 The "real" column computes each number for the real *test* split against the training split:
 FID between two real samples is the floor a perfect generator would reach with this many samples,
@@ -15,6 +17,8 @@ and the test accuracy is the classifier's own ceiling. Every random draw comes f
 """
 import numpy as np
 
+from minigan.data import rigid as rigid_decoding
+from minigan.data.codec import Codec
 from minigan.metrics import accuracy, diversity, feature_statistics, fid, motion_quality, multimodality
 from minigan.metrics.checkerboard import checkerboard_energy
 from minigan.sampling import generate_images
@@ -79,38 +83,63 @@ class RealReference:
 
     def evaluate(self, generator, n_per_class=250, seed=0):
         """The generated column for `generator`: a dict like `self.real`."""
+        return self._generated(generator, n_per_class, seed, rigid=False)[0]
+
+    def _generated(self, generator, n_per_class, seed, rigid):
+        """The generated column, and with `rigid` the motion metrics of the same samples decoded rigidly
+        (each bone at the training data's mean length, `minigan.data.rigid`), else None."""
         labels = np.repeat(np.asarray(self.classes, np.int64), n_per_class)  # (K * n,)
         images = generate_images(generator, labels, seed=seed)  # (K * n, 3, 64, 64)
         images = np.asarray(images, dtype=self.classifier.dtype)
         seen = self.classifier.adapt(images, self.dataset.scaler)
         feats = self.classifier.features(seen)
-        out = _summary(feats, labels, self.classifier.predict(seen), self.dataset.decode(images),
+        skeletons = self.dataset.decode(images)  # (K * n, 100, 25, 3) metres, the raw decoding
+        out = _summary(feats, labels, self.classifier.predict(seen), skeletons,
                        self.stats, self.total, self.classes, self.dataset.num_classes,
                        np.random.default_rng(seed + 1), self.n_div, self.n_mm)
         out["samples"] = int(len(labels))
         out["checkerboard"] = float(checkerboard_energy(images).mean())
-        return out
+        if not rigid:
+            return out, None
+        lengths = self._bone_lengths(generator)  # (24,)
+        rigid_skeletons = rigid_decoding.rigid(skeletons, lengths)  # (K * n, 100, 25, 3)
+        return out, {"motion": motion_quality(rigid_skeletons), "samples": int(len(labels)),
+                     "bone_lengths_m": [float(x) for x in lengths]}
+
+    def _bone_lengths(self, generator):
+        """The generator's codec's mean bone lengths, or (a checkpoint without them) the dataset's."""
+        lengths = getattr(getattr(generator, "codec", None), "bone_lengths", None)
+        if lengths is None:
+            lengths = Codec.of(self.dataset).bone_lengths  # its training split, like the trainer's
+        return lengths
 
 
-def evaluate_generator(generator, dataset, classifier, n_per_class=250, seed=0, classes=None, reference=None):
+def evaluate_generator(generator, dataset, classifier, n_per_class=250, seed=0, classes=None, reference=None,
+                       rigid=False):
     """All metrics for `generator` and for real data, as one nested dict (JSON-ready).
 
     `{"config": ..., "classes": [{"index", "action", "name"}], "generated": {...}, "real": {...}}`, where
     each side holds `fid` {per_class, average, total}, `accuracy` {overall, per_class}, `diversity`,
     `multimodality` and `motion` {bone_std_cm, bone_cv, mean_mps, p95_mps}. `real` is None when the
     dataset has no test split. Pass a `RealReference` to reuse the real side between calls.
+    `rigid=True` adds `"generated_rigid"`: {`motion`, `samples`, `bone_lengths_m`} of the same generated
+    samples decoded rigidly (post-processing, not in the paper); "generated" stays the raw decoding.
     """
     ref = reference or RealReference(dataset, classifier, classes, seed)
     train_labels = dataset.labels[dataset.is_train]
-    return {
+    generated, generated_rigid = ref._generated(generator, n_per_class, seed, rigid)
+    results = {
         "config": {"n_per_class": int(n_per_class), "seed": int(seed),
                    "feature_dim": int(classifier.feature_dim),
                    "train_samples": int(sum(np.sum(train_labels == c) for c in ref.classes))},
         "classes": [{"index": c, "action": int(dataset.actions[c]), "name": str(dataset.class_names[c])}
                     for c in ref.classes],
-        "generated": ref.evaluate(generator, n_per_class, seed),
+        "generated": generated,
         "real": ref.real,
     }
+    if rigid:
+        results["generated_rigid"] = generated_rigid
+    return results
 
 
 def flatten_results(results):
@@ -170,6 +199,11 @@ def format_table(results):
     lines.append(f"generated: {gen['samples']} samples ({results['config']['n_per_class']} per class); "
                  f"real: {n_real if n_real else 'no'} test samples vs "
                  f"{results['config']['train_samples']} training samples")
+    if results.get("generated_rigid"):
+        lines += ["", f"{'rigid decoding (post-processing, not in the paper)':<44s} {'rigid':>10s} "
+                      f"{'generated':>10s} {'real':>10s}"]
+        lines += [f"{name:<44s} {_fmt(g):>10s} {_fmt(raw):>10s} {_fmt(r):>10s}"
+                  for name, g, raw, r in _rigid_rows(results)]
     return "\n".join(lines)
 
 
@@ -180,6 +214,11 @@ def format_markdown(results):
     for name, g, r in _summary_rows(gen, real):
         spec = ".3f" if name == "recognition accuracy" else ".3g"
         lines.append(f"| {name} | {_fmt(g, spec)} | {_fmt(r, spec)} |")
+    if results.get("generated_rigid"):
+        lines += ["", "| metric, rigid decoding (post-processing, not in the paper) | generated, rigid "
+                      "| generated | real (test vs train) |", "|---|---|---|---|"]
+        lines += [f"| {name} | {_fmt(g, '.3g')} | {_fmt(raw, '.3g')} | {_fmt(r, '.3g')} |"
+                  for name, g, raw, r in _rigid_rows(results)]
     return "\n".join(lines)
 
 
@@ -197,3 +236,15 @@ def _summary_rows(gen, real):
         ("joint speed, 95th percentile (m/s)", gen["motion"]["p95_mps"], rmot.get("p95_mps")),
         ("checkerboard energy (share at period 2)", gen.get("checkerboard"), real.get("checkerboard")),
     ]
+
+
+_MOTION_ROWS = (("bone length std over time (cm)", "bone_std_cm"),
+                ("bone length coefficient of variation", "bone_cv"),
+                ("joint speed, mean (m/s)", "mean_mps"), ("joint speed, 95th percentile (m/s)", "p95_mps"))
+
+
+def _rigid_rows(results):
+    """(name, rigidly decoded, raw generated, real) for each motion metric."""
+    rigid, raw = results["generated_rigid"]["motion"], results["generated"]["motion"]
+    real = (results["real"] or {}).get("motion", {})
+    return [(name, rigid[key], raw[key], real.get(key)) for name, key in _MOTION_ROWS]

@@ -58,15 +58,20 @@ def _codec(generator, codec, func):
     return codec
 
 
-def sample(generator, labels, z=None, seed=0, codec=None, batch_size=DEFAULT_BATCH_SIZE):
+def sample(generator, labels, z=None, seed=0, codec=None, batch_size=DEFAULT_BATCH_SIZE, rigid=False):
     """Generated skeleton sequences for `labels` (0-based class indices), decoded by `codec`.
+
+    `rigid=True` asks the codec for its rigid decoding (`Codec.decode(images, rigid=True)`: every
+    bone at the training data's mean length), post-processing that is not the generator's raw output.
 
     Shapes:
         labels (N,), z (N, dim_z) or None -> (N, 100, 25, 3) float32, metres (frames, joints, xyz)
     """
     codec = _codec(generator, codec, "sample")  # fail before the forward pass, not after
     images = generate_images(generator, labels, z=z, seed=seed, batch_size=batch_size)  # (N, 3, 64, 64)
-    return np.asarray(codec.decode(images), dtype=np.float32)  # (N, 100, 25, 3)
+    # Only a rigid request passes the keyword, so any object with decode(images) still works.
+    seqs = codec.decode(images, rigid=True) if rigid else codec.decode(images)  # (N, 100, 25, 3)
+    return np.asarray(seqs, dtype=np.float32)
 
 
 def interpolation_latents(generator, dim, values, base_z=None, seed=0):

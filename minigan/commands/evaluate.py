@@ -33,6 +33,10 @@ def add_arguments(parser):
                         help="also plot RUN/eval.jsonl's FID curves to RUN/fid_curves.png")
     parser.add_argument("--markdown", action="store_true",
                         help="print the summary as a Markdown table (for a README)")
+    parser.add_argument("--rigid", action="store_true",
+                        help="also report the motion metrics of the same samples decoded rigidly (every "
+                             "bone at the training data's mean length; post-processing, not in the paper), "
+                             "in a separate table and JSON key generated_rigid; the raw ones are unchanged")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar while remaking the data")
 
 
@@ -78,7 +82,8 @@ def run(args):
     classifier = Classifier.load(args.classifier or shipped_classifier_path())
     dataset = _real_dataset(args, ck, progress=not args.no_progress)
     generator = load_generator(args.checkpoint)  # the averaged G when the run keeps one; needs no D
-    results = evaluate_generator(generator, dataset, classifier, n_per_class=args.n_per_class, seed=args.seed)
+    results = evaluate_generator(generator, dataset, classifier, n_per_class=args.n_per_class, seed=args.seed,
+                                 rigid=args.rigid)
     results["checkpoint"] = {"path": str(checkpoint_path(args.checkpoint)), "epoch": ck.epoch,
                              "iteration": ck.iteration}
     print(f"{checkpoint_path(args.checkpoint)}: epoch {ck.epoch}, iteration {ck.iteration}")

@@ -23,6 +23,10 @@ def add_arguments(parser):
     parser.add_argument("--no-gif", action="store_true", help="skip the animated GIF (the slowest part)")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace sample files of the same action that --out already holds")
+    parser.add_argument("--rigid", action="store_true",
+                        help="write rigidly decoded sequences: every bone set to the training data's mean "
+                             "length along its generated direction (post-processing, not in the paper); "
+                             "the .npy, pose strips and GIF all show these")
 
 
 def sample_paths(out, action, gif=True):
@@ -34,12 +38,15 @@ def sample_paths(out, action, gif=True):
     return paths
 
 
-def write_samples(generator, codec, label, n, seed, out, fps=15, gif=True):
-    """Sample `n` sequences of class `label`, write .npy, pose strips and a GIF. Returns the paths."""
+def write_samples(generator, codec, label, n, seed, out, fps=15, gif=True, rigid=False):
+    """Sample `n` sequences of class `label`, write .npy, pose strips and a GIF. Returns the paths.
+
+    With `rigid`, every file holds the rigidly decoded sequences (`Codec.decode(images, rigid=True)`).
+    """
     paths = sample_paths(out, codec.actions[label], gif)
     pathlib.Path(out).mkdir(parents=True, exist_ok=True)
     seqs = sampling.sample(generator, np.full(n, label, dtype=np.int64),
-                           seed=seed, codec=codec)  # (n, 100, 25, 3)
+                           seed=seed, codec=codec, rigid=rigid)  # (n, 100, 25, 3)
     stem = f"A{int(codec.actions[label]):03d}"
     np.save(paths["sequences"], seqs)
     name = codec.class_names[label]
@@ -54,7 +61,9 @@ def run(args):
         raise CLIError(f"--n must be at least 1, got {args.n}")
     if args.fps < 1:
         raise CLIError(f"--fps must be at least 1, got {args.fps}")
-    generator = load_generator(args.checkpoint)  # FileNotFoundError / ValueError: one line from the CLI
+    # FileNotFoundError / ValueError: one line from the CLI. With --rigid, an older checkpoint gets its
+    # bone lengths from its own training data.
+    generator = load_generator(args.checkpoint, for_rigid=args.rigid)
     codec = generator.codec
     label = codec.class_of_action(args.action)  # a ValueError listing the trained actions
     run_dir = checkpoint_path(args.checkpoint).parent
@@ -63,9 +72,12 @@ def run(args):
     _validate.writable_dir(out, "--out")
     for path in sample_paths(out, args.action, gif=not args.no_gif).values():  # before any work
         _validate.output_file(path, "--out", overwrite=args.overwrite)
-    paths = write_samples(generator, codec, label, args.n, args.seed, out, fps=args.fps, gif=not args.no_gif)
+    paths = write_samples(generator, codec, label, args.n, args.seed, out, fps=args.fps, gif=not args.no_gif,
+                          rigid=args.rigid)
+    kind = (", decoded rigidly (every bone at the training data's mean length; post-processing)"
+            if args.rigid else "")
     print(f"{args.n} sequences of A{args.action:03d} ({codec.class_names[label]}),"
-          f" shape ({args.n}, 100, 25, 3):")
+          f" shape ({args.n}, 100, 25, 3){kind}:")
     for kind, path in paths.items():
         print(f"  {kind:<10s} {path}")
     return 0

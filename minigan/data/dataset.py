@@ -11,7 +11,7 @@ import pathlib
 import numpy as np
 
 from minigan.data import tssi
-from minigan.data.codec import Codec
+from minigan.data.codec import Codec, class_of_action
 from minigan.files import read_npz, write_npz_atomic
 
 FORMAT = "minigan-pseudo-image-dataset/1"
@@ -100,10 +100,16 @@ class PseudoImageDataset:
 
     def class_of_action(self, action):
         """The class index of NTU action number `action`."""
-        return Codec.of(self).class_of_action(action)
+        return class_of_action(self.actions, self.class_names, action)
 
-    def decode(self, images):
-        """Pseudo-images `(N, 3, H, W)` in [-1, 1] -> skeletons `(N, 100, 25, 3)` in (centred) metres."""
+    def decode(self, images, rigid=False):
+        """Pseudo-images `(N, 3, H, W)` in [-1, 1] -> skeletons `(N, 100, 25, 3)` in (centred) metres.
+
+        `rigid=True` sets every bone to the training split's mean length (`Codec.decode`); those
+        lengths are computed on each call, from up to `codec.MAX_LENGTH_SAMPLES` images.
+        """
+        if rigid:
+            return Codec.of(self).decode(images, rigid=True)
         return tssi.decode(images, self.scaler, self.order)
 
     def sorted_by_class(self):

@@ -1,12 +1,13 @@
 """The models, data and trained generator of a `TrainConfig`: what a run builds before it trains."""
 import numpy as np
 
-from minigan.data.codec import codec_from_info
+from minigan.data.codec import Codec, codec_from_info
 from minigan.data.dataset import PseudoImageDataset
 from minigan.data.prepare import prepare_synthetic
 from minigan.models import ConvTransposeGenerator, Discriminator, Generator
 from minigan.train import checkpoint as ckpt_io
 from minigan.train.presets import TrainConfig
+from minigan.train.resume import check_same_data
 
 
 def build_generator(config, num_classes, rng=None):
@@ -34,9 +35,14 @@ def load_training_data(config, progress=True):
     return prepare_synthetic(n_per_class=config.n_per_class, seed=config.data_seed, progress=progress)
 
 
-def load_generator(run, averaged=True):
+def load_generator(run, averaged=True, for_rigid=False):
     """The trained generator of a run folder (or checkpoint file), with its decoding codec attached:
-    the averaged one when the run keeps an average (unless `averaged=False`), else G itself."""
+    the averaged one when the run keeps an average (unless `averaged=False`), else G itself.
+
+    `for_rigid=True` makes sure the codec has the bone lengths that `G.codec.decode(images, rigid=True)`
+    needs: a checkpoint written before they were stored gets them from the run's own training data
+    (`load_training_data`), or a one-line error naming the checkpoint.
+    """
     ck = ckpt_io.load_checkpoint(run)
     G = build_generator(TrainConfig.from_dict(ck.config), len(ck.data["actions"]))
     use_average = averaged and ck.generator_avg is not None
@@ -46,4 +52,18 @@ def load_generator(run, averaged=True):
         raise ValueError(f"{ckpt_io.checkpoint_path(run)}: its generator weights do not fit its own "
                          f"configuration: {exc.args[0] if exc.args else exc}") from None
     G.codec = codec_from_info(ck.data)  # a `Codec`: scaler, joint order, class names
+    if for_rigid and G.codec.bone_lengths is None:
+        G.codec.bone_lengths = _training_bone_lengths(ck, ckpt_io.checkpoint_path(run))
     return G
+
+
+def _training_bone_lengths(ck, path):
+    """The mean bone lengths `(24,)` of checkpoint `ck`'s training data, remade or loaded from its config."""
+    try:
+        dataset = load_training_data(TrainConfig.from_dict(ck.config), progress=False)
+        codec = Codec.of(dataset)
+        check_same_data(ck.data, codec.to_info(), "load_generator")  # e.g. config.data replaced
+    except (OSError, ValueError, KeyError) as exc:
+        raise ValueError(f"{path}: no bone lengths stored for rigid decoding, and its training data "
+                         f"could not give them: {exc.args[0] if exc.args else exc}") from None
+    return codec.bone_lengths
