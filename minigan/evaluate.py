@@ -200,7 +200,7 @@ def format_table(results):
                  f"real: {n_real if n_real else 'no'} test samples vs "
                  f"{results['config']['train_samples']} training samples")
     if results.get("generated_rigid"):
-        lines += ["", f"{'rigid decoding (post-processing, not in the paper)':<44s} {'rigid':>10s} "
+        lines += ["", f"{'rigid decoding (not in the paper)':<44s} {'rigid':>10s} "
                       f"{'generated':>10s} {'real':>10s}"]
         lines += [f"{name:<44s} {_fmt(g):>10s} {_fmt(raw):>10s} {_fmt(r):>10s}"
                   for name, g, raw, r in _rigid_rows(results)]

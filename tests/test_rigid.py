@@ -176,7 +176,7 @@ def test_evaluate_rigid_adds_a_separate_entry_and_leaves_the_raw_metrics(run, tm
     assert main([*common, "--json", str(tmp_path / "raw.json")]) == 0
     assert main([*common, "--json", str(tmp_path / "rigid.json"), "--rigid"]) == 0
     table = capsys.readouterr().out
-    assert "rigid decoding (post-processing, not in the paper)" in table
+    assert "rigid decoding (not in the paper)" in table
     raw, both = (json.loads((tmp_path / name).read_text()) for name in ("raw.json", "rigid.json"))
     assert "generated_rigid" not in raw
     assert both["generated"] == raw["generated"] and both["real"] == raw["real"]
