@@ -19,10 +19,12 @@ import numpy as np
 
 from .discriminator import Discriminator
 from .generator import ConvTransposeGenerator
+from .labelled_generator import LabelledGenerator
 
 
-def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", deconv=False):
-    """The twin of `Generator` (`deconv=True`: of `ConvTransposeGenerator`).
+def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", deconv=False, labelled=False):
+    """The twin of `Generator` (`deconv=True`: of `ConvTransposeGenerator`; `labelled=True`: of
+    `LabelledGenerator`, whose block convolutions also read the one-hot label planes).
 
     Shapes: forward(z (N, dim_z), labels (N,) int64) -> (N, 3, 64, 64) in [-1, 1].
     """
@@ -39,8 +41,9 @@ def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", decon
                 if deconv:
                     layers = [nn.ConvTranspose2d(ch[i], ch[i + 1], 4, 2, 1, bias=False)]
                 else:
+                    extra = num_classes if labelled else 0  # the label planes beside the block's input
                     layers = [nn.Upsample(scale_factor=2, mode=upsample), nn.ReflectionPad2d(1),
-                              nn.Conv2d(ch[i], ch[i + 1], 3, bias=False)]
+                              nn.Conv2d(ch[i] + extra, ch[i + 1], 3, bias=False)]
                 layers += [nn.Tanh()] if i == 3 else [nn.BatchNorm2d(ch[i + 1]), nn.ReLU()]
                 blocks.append(nn.Sequential(*layers))
             self.blocks = nn.Sequential(*blocks)
@@ -48,7 +51,16 @@ def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", decon
         def forward(self, z, labels):
             y = nn.functional.one_hot(labels, num_classes).to(z.dtype)
             h = self.project(torch.cat([z, y], dim=1)[:, :, None, None])
-            return self.blocks(self.reshape(h.flatten(1)))
+            h = self.reshape(h.flatten(1))
+            if not labelled:
+                return self.blocks(h)
+            for block in self.blocks:
+                h = block[1](block[0](h))  # upsample, reflection pad
+                planes = y[:, :, None, None].expand(-1, -1, h.shape[2], h.shape[3])
+                h = block[2](torch.cat([h, planes], dim=1))
+                for layer in block[3:]:
+                    h = layer(h)
+            return h
 
     return TorchGenerator()
 
@@ -117,7 +129,7 @@ def twins_of_config(torch, config, num_classes):
     models `minigan.train.build_models` draws) to start from what minigan trains.
     """
     G = torch_generator(torch, config.dim_z, num_classes, config.width, upsample=config.upsample,
-                        deconv=config.generator == "convtranspose")
+                        deconv=config.generator == "convtranspose", labelled=config.g_labels)
     D = torch_discriminator(torch, num_classes, config.d_width, projection=config.d_projection,
                             minibatch_std=config.d_mbstd)
     dtype = getattr(torch, config.dtype)
@@ -132,7 +144,8 @@ def twin_of(torch, model):
     else:
         twin = torch_generator(torch, model.dim_z, model.num_classes, model.width,
                                upsample=getattr(model, "upsample", "bilinear"),
-                               deconv=isinstance(model, ConvTransposeGenerator))
+                               deconv=isinstance(model, ConvTransposeGenerator),
+                               labelled=isinstance(model, LabelledGenerator))
     twin = twin.to(torch.float64 if model.dtype == np.float64 else torch.float32)
     twin.load_state_dict({k: torch.from_numpy(v) for k, v in model.state_dict().items()})
     return twin
