@@ -170,11 +170,8 @@ class Generator(_ConditionalGenerator):
                  dtype=np.float32):
         if upsample not in ("bilinear", "nearest"):
             raise ValueError(f"Generator: upsample must be 'bilinear' or 'nearest', got {upsample!r}")
-        super().__init__(dim_z, num_classes, width, self._make_block(upsample), rng, dtype)
+        super().__init__(dim_z, num_classes, width, functools.partial(upsample_block, mode=upsample), rng, dtype)
         self.upsample = upsample
-
-    def _make_block(self, mode):
-        return functools.partial(upsample_block, mode=mode)
 
     @property
     def config(self):

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..nn import BatchNorm2d, ReflectionPad2d, ReLU, Sequential, Tanh, Upsample
 from .discriminator import LabelConv2d
-from .generator import Generator
+from .generator import Generator, _ConditionalGenerator
 
 
 class LabelledBlock(Sequential):
@@ -46,11 +46,12 @@ class LabelledGenerator(Generator):
 
     def __init__(self, dim_z=100, num_classes=60, width=512, upsample="bilinear", *, rng=None,
                  dtype=np.float32):
-        object.__setattr__(self, "_block_classes", int(num_classes))  # read by `_make_block`, before Module.__init__
-        super().__init__(dim_z, num_classes, width, upsample, rng=rng, dtype=dtype)
-
-    def _make_block(self, mode):
-        return functools.partial(labelled_block, mode=mode, num_classes=self._block_classes)
+        if upsample not in ("bilinear", "nearest"):
+            raise ValueError(f"LabelledGenerator: upsample must be 'bilinear' or 'nearest', got {upsample!r}")
+        block = functools.partial(labelled_block, mode=upsample, num_classes=int(num_classes))
+        # Generator's own __init__ would build the paper's blocks: go one level up with these instead.
+        _ConditionalGenerator.__init__(self, dim_z, num_classes, width, block, rng, dtype)
+        self.upsample = upsample
 
     def _run_blocks(self, h, labels):
         for block in self.blocks:

@@ -4,8 +4,7 @@ import numpy as np
 from minigan.data.codec import Codec, codec_from_info
 from minigan.data.dataset import PseudoImageDataset
 from minigan.data.prepare import prepare_synthetic
-from minigan.models import ConvTransposeGenerator, Discriminator, Generator
-from minigan.models.labelled_generator import LabelledGenerator
+from minigan.models import ConvTransposeGenerator, Discriminator, Generator, LabelledGenerator
 from minigan.train import checkpoint as ckpt_io
 from minigan.train.presets import TrainConfig
 from minigan.train.resume import check_same_data
