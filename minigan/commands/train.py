@@ -55,6 +55,8 @@ def add_training_options(parser):
                         "(0: off, the paper)")
     g.add_argument("--d-motion", type=float, metavar="GAIN",
                    help="D also sees the frame-to-frame differences times GAIN (0: off, the paper)")
+    g.add_argument("--d-classify", type=float, metavar="W",
+                   help="give D an auxiliary classifier (AC-GAN) whose loss weighs W for D and G (0: off)")
     g.add_argument("--d-augment", type=int, metavar="ROWS",
                    help="D sees real and generated images shifted in time by up to ROWS rows "
                         "(0: off, the paper)")
@@ -79,7 +81,7 @@ def config_from_args(args, preset):
         width=args.width, d_width=args.d_width, dim_z=args.dim_z, generator=args.generator,
         upsample=args.upsample, n_per_class=args.n_per_class, evaluate_every=args.evaluate_every,
         sample_every=args.sample_every, d_projection=args.d_projection, ema=args.ema, d_augment=args.d_augment,
-        d_mbstd=args.d_mbstd, g_labels=args.g_labels, d_motion=args.d_motion, bone_weight=args.bone_weight,
+        d_mbstd=args.d_mbstd, g_labels=args.g_labels, d_motion=args.d_motion, d_classify=args.d_classify, bone_weight=args.bone_weight,
         keep_every=args.keep_every,
     )
 
@@ -124,7 +126,7 @@ def run_training(config, out, resume=False, progress=True, classifier=None, eval
 # Options that, given with --resume, are applied and recorded; any other must agree with the run.
 RESUME_CHANGES = ("epochs", "sample_every", "evaluate_every", "keep_every")
 OPTIONS = ("batch_size", "lr", "lr_d", "beta1", "seed", "width", "d_width", "dim_z", "generator", "upsample",
-           "n_per_class", "d_projection", "ema", "d_augment", "d_mbstd", "g_labels", "bone_weight", "d_motion", "epochs", "sample_every", "evaluate_every", "keep_every")
+           "n_per_class", "d_projection", "ema", "d_augment", "d_mbstd", "g_labels", "bone_weight", "d_motion", "d_classify", "epochs", "sample_every", "evaluate_every", "keep_every")
 
 
 def checkpoint_bytes(config, num_classes):

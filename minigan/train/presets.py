@@ -46,6 +46,7 @@ class TrainConfig:
     d_mbstd: int = 0  # group size of D's minibatch-standard-deviation channel; 0: off
     bone_weight: float = 0.0  # weight of the bone-stretch penalty in G's loss (`bone_penalty.py`); 0: off
     d_motion: float = 0.0  # D also sees the frame-to-frame differences times this gain; 0: off
+    d_classify: float = 0.0  # weight of the auxiliary classifier's loss (AC-GAN) for D and G; 0: off
     d_augment: int = 0  # D sees real and fake images shifted in time by up to this many rows; 0: off
     keep_every: int = 0  # epochs between kept snapshot checkpoints (`snapshots.py`); 0: keep none
 

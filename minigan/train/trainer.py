@@ -19,7 +19,7 @@ import ctypes.util
 
 import numpy as np
 
-from minigan.nn import BCELoss
+from minigan.nn import BCELoss, CrossEntropyLoss
 from minigan.nn.functional.time_shift import random_shifts, time_shift_backward, time_shift_forward
 from minigan.optim import Adam
 from minigan.train import checkpoint as ckpt_io
@@ -54,7 +54,8 @@ def reuse_large_buffers():
     return bool(mallopt(_M_MMAP_THRESHOLD, 1 << 30) and mallopt(_M_TRIM_THRESHOLD, 1 << 31))
 
 
-def train_step(G, D, opt_g, opt_d, criterion, x, y, z, shifts=None, penalty=None, penalty_weight=0.0):
+def train_step(G, D, opt_g, opt_d, criterion, x, y, z, shifts=None, penalty=None, penalty_weight=0.0,
+               class_weight=0.0):
     """One D update then one G update. Shapes: x (N, 3, 64, 64), y (N,) int, z (N, dim_z).
 
     `shifts` (2, N) int, optional: D sees the real images shifted in time by `shifts[0]` and the
@@ -74,7 +75,12 @@ def train_step(G, D, opt_g, opt_d, criterion, x, y, z, shifts=None, penalty=None
     p_real = D(x, y)  # (N,)
     _check_finite("D(x)", p_real)
     loss_real = criterion(p_real, ones)
-    D.backward(criterion.backward(1.0), input_grad=False)  # D's step needs no gradient of its input
+    dclass = None
+    if class_weight:  # D's auxiliary classifier learns the labels of the real images
+        class_loss = CrossEntropyLoss()
+        class_loss(D.class_logits, y)
+        dclass = class_loss.backward(class_weight)  # (N, K)
+    D.backward(criterion.backward(1.0), input_grad=False, dclass=dclass)  # D's step needs no input gradient
     fake = G(z, y)  # (N, 3, 64, 64); G's cache is kept for its own backward below
     _check_finite("G(z)", fake)
     seen, shift_cache = (fake, None) if shifts is None else time_shift_forward(fake, shifts[1])
@@ -92,8 +98,13 @@ def train_step(G, D, opt_g, opt_d, criterion, x, y, z, shifts=None, penalty=None
     _check_finite("D(G(z)) in the G step", p_fake_g)
     loss_g = float(criterion(p_fake_g, ones))
     _check_finite("Loss_G", loss_g)
+    dclass = None
+    if class_weight:  # G is also asked for images that D's classifier puts in their class
+        class_loss = CrossEntropyLoss()
+        class_loss(D.class_logits, y)
+        dclass = class_loss.backward(class_weight)  # (N, K)
     with D.parameter_grads_off():  # G's step needs dL/d(fake) only: D's weight-gradient products are skipped
-        dfake = D.backward(criterion.backward(1.0))  # (N, 3, 64, 64)
+        dfake = D.backward(criterion.backward(1.0), dclass=dclass)  # (N, 3, 64, 64)
     if shifts is not None:
         dfake = time_shift_backward(dfake, shift_cache)  # (N, 3, 64, 64)
     if penalty is not None:
@@ -137,7 +148,7 @@ class GANTrainer:
                 self._bone_penalty = BonePenalty(self.G.codec, np.dtype(self.config.dtype))
             penalty = self._bone_penalty
         stats = train_step(self.G, self.D, self.opt_g, self.opt_d, self.criterion, x, y, z, shifts,
-                           penalty, self.config.bone_weight)
+                           penalty, self.config.bone_weight, self.config.d_classify)
         if self.G_avg is not None:
             update_average(self.G_avg, self.G, self.config.ema)
             self._avg_statistics_stale = True
