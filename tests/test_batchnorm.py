@@ -87,6 +87,25 @@ def test_matches_torch_over_train_steps_then_eval(torch, rng, dtype, tol, shape)
         assert int(bn.num_batches_tracked) == int(ref.num_batches_tracked) == min(step, 3)
 
 
+@pytest.mark.parametrize("shape", [(3, 4, 2, 5), (3, 4, 9, 8)])
+def test_both_per_channel_sum_paths_match_torch(torch, rng, shape):
+    # The kernel sums per channel one way below 64 pixels per image and another way above.
+    bn = random_bn(rng, shape[1])
+    ref = to_torch_bn(torch, bn)
+    x = 2.0 * rng.standard_normal(shape) + rng.standard_normal((1, shape[1], 1, 1))
+    dout = rng.standard_normal(shape)
+    bn.zero_grad()
+    out = bn(x)
+    dx = bn.backward(dout)
+    xt = torch.from_numpy(x).requires_grad_()
+    ref_out = ref(xt)
+    ref_out.backward(torch.from_numpy(dout))
+    np.testing.assert_allclose(out, ref_out.detach().numpy(), rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(dx, xt.grad.numpy(), rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(bn.weight.grad, ref.weight.grad.numpy(), rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(bn.bias.grad, ref.bias.grad.numpy(), rtol=1e-8, atol=1e-8)
+
+
 def test_cumulative_average_with_momentum_none(torch, rng):
     bn = random_bn(rng, 2, momentum=None)
     ref = to_torch_bn(torch, bn)

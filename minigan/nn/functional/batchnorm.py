@@ -23,40 +23,40 @@ import numpy as np
 from ._blocks import over_samples
 from ._util import _check_4d
 
+# Inside, every pass sees the batch as (N, C*H*W), one row per sample, and every per-channel vector
+# as one (C*H*W,) row: numpy's inner loop then runs over a whole sample, where broadcasting a
+# (C, 1, 1) vector runs it over W or H*W elements only (16 in D's last block), 2x slower per pass.
 
-def _per_channel(v):
-    return v[:, None, None]  # (C, 1, 1): broadcasts against (N, C, H, W)
+
+def _flat(a):
+    """An (N, C, H, W) array as (N, C*H*W), a view."""
+    return a.reshape(a.shape[0], -1)  # (N, C*H*W)
 
 
-def _rows(a, i0, i1):
-    """Samples i0:i1 of an (N, C, H, W) array as (n, C, H*W), a view."""
-    return a[i0:i1].reshape(i1 - i0, a.shape[1], -1)
+def _row(v, hw):
+    """A (C,) per-channel vector repeated over H*W: one (C*H*W,) row that broadcasts against `_flat`."""
+    return np.repeat(v, hw)  # (C*H*W,)
+
+
+def _dot_per_channel(a2, b2, C):
+    """Per-channel sums (C,) of a * b over the samples of two (n, C*H*W) blocks, without a temporary."""
+    n, hw = a2.shape[0], a2.shape[1] // C
+    if hw < 64:
+        # Small images: sum over the samples first, along whole rows, then fold each channel's H*W
+        # entries; an inner loop over H*W alone (16 in D's last block) is 1.7x slower.
+        return np.einsum("nk,nk->k", a2, b2).reshape(C, hw).sum(axis=1)  # (C,)
+    # Larger images: numpy's dot loop over each (sample, channel)'s H*W contiguous entries; summing
+    # over the samples first would read and write a (C*H*W,) row once per sample.
+    return np.einsum("ncl,ncl->c", a2.reshape(n, C, hw), b2.reshape(n, C, hw))  # (C,)
 
 
 def _sum_nhw(a):
-    """Per-channel sum over (N, H, W) of an (N, C, H, W) array, in its own dtype, block by block."""
-    # Summing the contiguous H*W axis first uses numpy's pairwise (accurate, vectorised) summation.
-    return sum(over_samples(lambda i0, i1: _rows(a, i0, i1).sum(axis=2).sum(axis=0), a))  # (C,)
-
-
-def _dot_nhw(a, b):
-    """Per-channel sum over (N, H, W) of a * b, without an (N, C, H, W) temporary."""
-    def block(i0, i1):
-        return np.einsum("ncl,ncl->nc", _rows(a, i0, i1), _rows(b, i0, i1)).sum(axis=0)  # (C,)
-
-    return sum(over_samples(block, a))  # (C,)
-
-
-def _centre(x, mean):
-    """xc = x - mean and the per-channel sum of xc * xc, in one sweep over x (block by block)."""
-    xc = np.empty_like(x)  # (N, C, H, W)
-
-    def block(i0, i1):
-        np.subtract(x[i0:i1], _per_channel(mean), out=xc[i0:i1])
-        xc_rows = _rows(xc, i0, i1)
-        return np.einsum("ncl,ncl->nc", xc_rows, xc_rows).sum(axis=0)  # read while the block is in cache
-
-    return xc, sum(over_samples(block, x))
+    """Per-channel sum over (N, H, W) of an (N, C, H, W) array, in its own dtype."""
+    # Two matrix-vector products at memory speed (BLAS): over the samples, then over each channel's
+    # H*W entries. numpy's axis sums are 2-9x slower at the paper's shapes.
+    N, C = a.shape[:2]
+    row = np.ones(N, dtype=a.dtype) @ _flat(a)  # (C*H*W,)
+    return row.reshape(C, -1) @ np.ones(row.size // C, dtype=a.dtype)  # (C,)
 
 
 def batchnorm2d_forward(x, weight, bias, running_mean, running_var, training, momentum=0.1, eps=1e-5):
@@ -73,37 +73,48 @@ def batchnorm2d_forward(x, weight, bias, running_mean, running_var, training, mo
     N, C, H, W = x.shape
     M = N * H * W
     use_batch = training or running_mean is None
-    if use_batch:
-        if M < 2:
-            raise ValueError(
-                "batchnorm2d_forward: expected more than 1 value per channel when training,"
-                f" got input shape {x.shape}"
-            )
-        mean = _sum_nhw(x) / M  # (C,)
-        xc, sum_sq = _centre(x, mean)  # (N, C, H, W), (C,)
-        var = sum_sq / M  # (C,) biased: this is what normalises
-    else:
-        mean, var = running_mean, running_var
-        xc = x - _per_channel(mean)  # (N, C, H, W)
+    if use_batch and M < 2:
+        raise ValueError(
+            "batchnorm2d_forward: expected more than 1 value per channel when training,"
+            f" got input shape {x.shape}"
+        )
+    mean = _sum_nhw(x) / M if use_batch else running_mean  # (C,)
+    mean_row = _row(mean, H * W)  # (C*H*W,)
+    out = np.empty_like(x)  # (N, C, H, W)
+    x2, out2 = _flat(x), _flat(out)  # (N, C*H*W)
+
+    # xc = x - mean is written into `out`, which the affine map then updates in place: one full-size
+    # allocation per call instead of two (a second one made glibc hand the memory back and page-fault
+    # it in again on every call: 4x slower), and in place is a pass that writes no new memory.
+    def centre(i0, i1):  # the sum of squares reads the block just written, from cache
+        np.subtract(x2[i0:i1], mean_row, out=out2[i0:i1])
+        if use_batch:
+            return _dot_per_channel(out2[i0:i1], out2[i0:i1], C)  # (C,)
+
+    parts = over_samples(centre, x)
+    var = sum(parts) / M if use_batch else running_var  # (C,) biased: this is what normalises
     inv_std = 1.0 / np.sqrt(var + eps)  # (C,)
     # out = weight * xhat + bias straight from xc with the combined scale: one pass over the batch
-    # fewer than forming xhat first. The cache keeps xc and inv_std; backward folds inv_std in.
+    # fewer than forming xhat first.
     scale = inv_std if weight is None else weight * inv_std  # (C,)
-    out = np.empty_like(xc)  # (N, C, H, W)
+    scale_row = _row(scale, H * W)  # (C*H*W,)
+    bias_row = None if bias is None else _row(bias, H * W)  # (C*H*W,)
 
     def affine(i0, i1):  # the bias is added while the block is still in cache
-        np.multiply(xc[i0:i1], _per_channel(scale), out=out[i0:i1])
-        if bias is not None:
-            out[i0:i1] += _per_channel(bias)
+        out2[i0:i1] *= scale_row
+        if bias_row is not None:
+            out2[i0:i1] += bias_row
 
-    over_samples(affine, xc)
+    over_samples(affine, x)
 
     new_mean, new_var = running_mean, running_var
     if training and running_mean is not None:
         unbiased = var * (M / (M - 1))  # (C,)
         new_mean = (1 - momentum) * running_mean + momentum * mean.astype(running_mean.dtype)
         new_var = (1 - momentum) * running_var + momentum * unbiased.astype(running_var.dtype)
-    cache = (xc, inv_std, scale, weight is not None, bias is not None, use_batch)
+    # The cache keeps x and the mean, not xc: backward recomputes xc block by block (the same
+    # subtraction, so the same values), which saves writing and keeping a full-size array.
+    cache = (x, mean_row, inv_std, scale, weight is not None, bias is not None, use_batch)
     return out, new_mean, new_var, cache
 
 
@@ -113,27 +124,35 @@ def batchnorm2d_backward(dout, cache):
     Shapes:
         dout: (N, C, H, W) -> dx: (N, C, H, W), dweight: (C,), dbias: (C,)
     """
-    xc, inv_std, scale, has_weight, has_bias, use_batch = cache
-    if dout.shape != xc.shape:
-        raise ValueError(f"batchnorm2d_backward: expected dout of shape {xc.shape}, got {dout.shape}")
+    x, mean_row, inv_std, scale, has_weight, has_bias, use_batch = cache
+    if dout.shape != x.shape:
+        raise ValueError(f"batchnorm2d_backward: expected dout of shape {x.shape}, got {dout.shape}")
     N, C, H, W = dout.shape
     M = N * H * W
-    dbias = _sum_nhw(dout)  # (C,)
-    dweight = _dot_nhw(dout, xc) * inv_std  # (C,) sum(dout * xhat), with xhat = xc * inv_std
     dx = np.empty_like(dout)  # (N, C, H, W)
+    x2, dout2, dx2 = _flat(x), _flat(dout), _flat(dx)  # (N, C*H*W)
+
+    # xc = x - mean goes into dx, where the formula below then works in place (see the forward).
+    def centre(i0, i1):  # the product reads the block just written, from cache
+        np.subtract(x2[i0:i1], mean_row, out=dx2[i0:i1])
+        return _dot_per_channel(dout2[i0:i1], dx2[i0:i1], C)  # (C,)
+
+    dweight = sum(over_samples(centre, dout)) * inv_std  # (C,) sum(dout * xhat), xhat = xc * inv_std
+    dbias = _sum_nhw(dout)  # (C,)
+    scale_row = _row(scale, H * W)  # (C*H*W,)
     if use_batch:
         # dx = scale * (dout - mean(dout) - xhat * mean(dout * xhat)), the compact formula above;
         # scale = weight * inv_std is d out / d x at fixed statistics.
-        slope, shift = _per_channel(dweight * inv_std / M), _per_channel(dbias / M)
+        slope_row, shift_row = _row(dweight * inv_std / M, H * W), _row(dbias / M, H * W)  # (C*H*W,)
 
-        def block(i0, i1):  # four passes over one block: only the first reads from memory
-            dx_b = dx[i0:i1]
-            np.multiply(xc[i0:i1], slope, out=dx_b)
-            dx_b += shift
-            np.subtract(dout[i0:i1], dx_b, out=dx_b)
-            dx_b *= _per_channel(scale)
+        def block(i0, i1):  # four passes over one block of xc: only the first reads from memory
+            dx_b = dx2[i0:i1]
+            dx_b *= slope_row
+            dx_b += shift_row
+            np.subtract(dout2[i0:i1], dx_b, out=dx_b)
+            dx_b *= scale_row
     else:
         def block(i0, i1):
-            np.multiply(dout[i0:i1], _per_channel(scale), out=dx[i0:i1])
+            np.multiply(dout2[i0:i1], scale_row, out=dx2[i0:i1])
     over_samples(block, dout)
     return dx, (dweight if has_weight else None), (dbias if has_bias else None)
