@@ -55,17 +55,19 @@ def leaky_relu_forward(x, negative_slope=0.01):
 def leaky_relu_backward(dout, cache):
     """dx = dout for x > 0, negative_slope * dout otherwise (at x == 0 the slope, as torch does)."""
     x, s = cache
-    # The local slope 1 or s, as b * (1 - s) + s from the 0/1 mask b: exact, since 1 - s + s rounds
-    # to 1, and every pass a plain same-dtype loop. The slope buffer then becomes dx in place; the
-    # four passes over one block read memory once.
+    # The local slope 1 or s from the 0/1 mask b, written into the new buffer that becomes dx in
+    # place: every pass a plain same-dtype loop over a block in cache.
     dx = np.empty_like(x)
     one_minus_s = x.dtype.type(1) - s
 
     def block(rows):
         dx_b = dx[rows]
         np.greater(x[rows], 0, out=dx_b)  # 0/1 in x's dtype
-        dx_b *= one_minus_s
-        dx_b += s
+        if 0 <= s <= 1:
+            np.maximum(dx_b, s, out=dx_b)  # max(b, s) is 1 or s exactly: one pass fewer than below
+        else:
+            dx_b *= one_minus_s  # b * (1 - s) + s: exact, since 1 - s + s rounds to 1
+            dx_b += s
         dx_b *= dout[rows]
 
     _by_blocks(x, block)
@@ -74,7 +76,9 @@ def leaky_relu_backward(dout, cache):
 
 def tanh_forward(x):
     """out = tanh(x). Returns (out, cache): the output, since tanh' = 1 - tanh^2."""
-    out = np.tanh(x)
+    out = np.empty_like(x)
+    # tanh is bound by arithmetic, not memory: blocks on the thread pool use every core.
+    _by_blocks(x, lambda rows: np.tanh(x[rows], out=out[rows]))
     return out, out
 
 
@@ -97,13 +101,22 @@ def sigmoid_forward(x):
     """out = 1 / (1 + exp(-x)), computed without overflow for large |x|. Returns (out, cache)."""
     # exp(-|x|) is in (0, 1]: no overflow. For x < 0 the equivalent form exp(x) / (1 + exp(x)) keeps
     # tiny outputs accurate instead of rounding 1 - something to 0.
-    e = np.exp(-np.abs(x))
-    denom = 1 + e
-    out = np.where(x >= 0, 1 / denom, e / denom).astype(x.dtype, copy=False)
+    e, denom = np.empty_like(x), np.empty_like(x)  # out= buffers keep even a 0-d input an array
+    np.abs(x, out=e)
+    np.negative(e, out=e)  # in place: the same values as exp(-abs(x)), two temporaries fewer
+    np.exp(e, out=e)
+    np.add(e, 1, out=denom)
+    out = np.divide(e, denom, out=e)  # the x < 0 branch, in e's buffer
+    np.divide(1, denom, out=denom)
+    np.copyto(out, denom, where=x >= 0)  # the x >= 0 branch: no np.where result to cast back
     return out, out
 
 
 def sigmoid_backward(dout, cache):
     """dx = dout * (1 - out) * out, torch's formula."""
     out = cache
-    return dout * (1 - out) * out
+    dx = np.empty_like(out)
+    np.subtract(1, out, out=dx)
+    dx *= dout  # in place on the new buffer: the same products as dout * (1 - out) * out
+    dx *= out
+    return dx
