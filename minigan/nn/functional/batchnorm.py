@@ -50,13 +50,14 @@ def _dot_per_channel(a2, b2, C):
     return np.einsum("ncl,ncl->c", a2.reshape(n, C, hw), b2.reshape(n, C, hw))  # (C,)
 
 
-def _sum_nhw(a):
-    """Per-channel sum over (N, H, W) of an (N, C, H, W) array, in its own dtype."""
-    # Two matrix-vector products at memory speed (BLAS): over the samples, then over each channel's
-    # H*W entries. numpy's axis sums are 2-9x slower at the paper's shapes.
-    N, C = a.shape[:2]
-    row = np.ones(N, dtype=a.dtype) @ _flat(a)  # (C*H*W,)
-    return row.reshape(C, -1) @ np.ones(row.size // C, dtype=a.dtype)  # (C,)
+def _sum_per_channel(a2, C):
+    """Per-channel sums (C,) over the samples of an (n, C*H*W) block, the same two ways as the dot."""
+    # Not a BLAS product: OpenBLAS threads a matrix-vector product itself, and on busy cores its
+    # threads' hand-offs made it 3x slower than numpy in the block pool (measured at 64x256x8x8).
+    n, hw = a2.shape[0], a2.shape[1] // C
+    if hw < 64:
+        return np.einsum("nk->k", a2).reshape(C, hw).sum(axis=1)  # (C,)
+    return np.einsum("ncl->c", a2.reshape(n, C, hw))  # (C,)
 
 
 def batchnorm2d_forward(x, weight, bias, running_mean, running_var, training, momentum=0.1, eps=1e-5):
@@ -78,10 +79,14 @@ def batchnorm2d_forward(x, weight, bias, running_mean, running_var, training, mo
             "batchnorm2d_forward: expected more than 1 value per channel when training,"
             f" got input shape {x.shape}"
         )
-    mean = _sum_nhw(x) / M if use_batch else running_mean  # (C,)
+    x2 = _flat(x)  # (N, C*H*W)
+    if use_batch:
+        mean = sum(over_samples(lambda i0, i1: _sum_per_channel(x2[i0:i1], C), x)) / M  # (C,)
+    else:
+        mean = running_mean  # (C,)
     mean_row = _row(mean, H * W)  # (C*H*W,)
     out = np.empty_like(x)  # (N, C, H, W)
-    x2, out2 = _flat(x), _flat(out)  # (N, C*H*W)
+    out2 = _flat(out)  # (N, C*H*W)
 
     # xc = x - mean is written into `out`, which the affine map then updates in place: one full-size
     # allocation per call instead of two (a second one made glibc hand the memory back and page-fault
@@ -133,12 +138,13 @@ def batchnorm2d_backward(dout, cache):
     x2, dout2, dx2 = _flat(x), _flat(dout), _flat(dx)  # (N, C*H*W)
 
     # xc = x - mean goes into dx, where the formula below then works in place (see the forward).
-    def centre(i0, i1):  # the product reads the block just written, from cache
+    def centre(i0, i1):  # both sums read the blocks just used, from cache
         np.subtract(x2[i0:i1], mean_row, out=dx2[i0:i1])
-        return _dot_per_channel(dout2[i0:i1], dx2[i0:i1], C)  # (C,)
+        return _dot_per_channel(dout2[i0:i1], dx2[i0:i1], C), _sum_per_channel(dout2[i0:i1], C)  # (C,) x 2
 
-    dweight = sum(over_samples(centre, dout)) * inv_std  # (C,) sum(dout * xhat), xhat = xc * inv_std
-    dbias = _sum_nhw(dout)  # (C,)
+    parts = over_samples(centre, dout)
+    dweight = sum(p[0] for p in parts) * inv_std  # (C,) sum(dout * xhat), xhat = xc * inv_std
+    dbias = sum(p[1] for p in parts)  # (C,)
     scale_row = _row(scale, H * W)  # (C*H*W,)
     if use_batch:
         # dx = scale * (dout - mean(dout) - xhat * mean(dout * xhat)), the compact formula above;
