@@ -76,9 +76,7 @@ def leaky_relu_backward(dout, cache):
 
 def tanh_forward(x):
     """out = tanh(x). Returns (out, cache): the output, since tanh' = 1 - tanh^2."""
-    out = np.empty_like(x)
-    # tanh is bound by arithmetic, not memory: blocks on the thread pool use every core.
-    _by_blocks(x, lambda rows: np.tanh(x[rows], out=out[rows]))
+    out = np.tanh(x)
     return out, out
 
 
