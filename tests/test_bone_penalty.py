@@ -39,7 +39,8 @@ def test_value_equals_the_loops_and_the_metric(codec, rng):
     assert value == pytest.approx(bone_penalty_naive(images, pen.P, pen.half_span), rel=1e-12)
     # The evaluation's bone-length std over time, measured on the image's 64 rows, squared per bone.
     seqs = tssi.decode(images, codec.scaler, codec.order, frames=64).astype(np.float64)
-    lengths = np.linalg.norm(seqs[:, :, BONES[:, 0]] - seqs[:, :, BONES[:, 1]], axis=-1) * 100  # (N, T, 24) cm
+    bones = seqs[:, :, BONES[:, 0]] - seqs[:, :, BONES[:, 1]]  # (N, T, 24, 3) metres
+    lengths = np.linalg.norm(bones, axis=-1) * 100  # (N, T, 24) cm
     assert value == pytest.approx((lengths.std(axis=1) ** 2).mean(), rel=1e-5)
     assert np.sqrt(value) >= bone_length_consistency(seqs)["std_cm"] - 1e-9  # RMS >= mean
 

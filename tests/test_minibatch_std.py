@@ -24,7 +24,8 @@ def test_kernel_equals_the_loop_reference(n, group, rng):
 
 
 def test_groups_divide_the_batch():
-    assert [group_size(n, 4) for n in (64, 8, 6, 5, 3, 1)] == [4, 4, 3, 1, 3, 1]  # 5: no divisor between 2 and 4
+    # 5 has no divisor between 2 and 4: its groups are single samples.
+    assert [group_size(n, 4) for n in (64, 8, 6, 5, 3, 1)] == [4, 4, 3, 1, 3, 1]
 
 
 @pytest.mark.parametrize("n", [8, 6])

@@ -31,8 +31,6 @@ def add_training_options(parser):
     g.add_argument("--epochs", type=int, help="number of epochs (on --resume: the new total)")
     g.add_argument("--batch-size", type=int, help="samples per step")
     g.add_argument("--lr", type=float, help="Adam learning rate of both networks")
-    g.add_argument("--lr-d", type=float, metavar="LR",
-                   help="D's own learning rate, two time scales (0: --lr for both, the paper)")
     g.add_argument("--beta1", type=float, help="Adam beta1 (DC-GAN: 0.5)")
     g.add_argument("--seed", type=int, help="seed of the run's generator: weights, shuffling and z")
     g.add_argument("--width", type=int, help="generator width (paper: 512)")
@@ -47,19 +45,13 @@ def add_training_options(parser):
                    help="sample from an average of G's weights with this decay per step "
                         "(0: off, the paper; tiny: 0.99)")
     g.add_argument("--g-labels", action=argparse.BooleanOptionalAction, default=None,
-                   help="the label planes in every generator block (the paper's further work; off)")
-    g.add_argument("--bone-weight", type=float, metavar="W",
-                   help="add W x the bone-stretch penalty (cm^2) to G's loss (0: off, the paper)")
+                   help="the label planes in every generator block (the paper's further work, "
+                        "not its model; off in the paper preset)")
     g.add_argument("--d-mbstd", type=int, metavar="GROUP",
                    help="give D a minibatch standard-deviation channel over groups of GROUP samples "
-                        "(0: off, the paper)")
-    g.add_argument("--d-motion", type=float, metavar="GAIN",
-                   help="D also sees the frame-to-frame differences times GAIN (0: off, the paper)")
-    g.add_argument("--d-classify", type=float, metavar="W",
-                   help="give D an auxiliary classifier (AC-GAN) whose loss weighs W for D and G (0: off)")
-    g.add_argument("--d-augment", type=int, metavar="ROWS",
-                   help="D sees real and generated images shifted in time by up to ROWS rows "
-                        "(0: off, the paper)")
+                        "(not in the paper; 0: off)")
+    g.add_argument("--bone-weight", type=float, metavar="W",
+                   help="add W x the bone-stretch penalty (cm^2) to G's loss (not in the paper; 0: off)")
     g.add_argument("--n-per-class", type=int, help="synthetic samples per action when no --data is given")
     g.add_argument("--evaluate-every", type=int, help="run the evaluation every N epochs (0: never)")
     parser.add_argument("--classifier", metavar="PATH.npz",
@@ -77,12 +69,11 @@ def add_training_options(parser):
 
 def config_from_args(args, preset):
     return get_preset(
-        preset, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, lr_d=args.lr_d, beta1=args.beta1, seed=args.seed,
+        preset, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, beta1=args.beta1, seed=args.seed,
         width=args.width, d_width=args.d_width, dim_z=args.dim_z, generator=args.generator,
         upsample=args.upsample, n_per_class=args.n_per_class, evaluate_every=args.evaluate_every,
-        sample_every=args.sample_every, d_projection=args.d_projection, ema=args.ema, d_augment=args.d_augment,
-        d_mbstd=args.d_mbstd, g_labels=args.g_labels, d_motion=args.d_motion, d_classify=args.d_classify, bone_weight=args.bone_weight,
-        keep_every=args.keep_every,
+        sample_every=args.sample_every, d_projection=args.d_projection, ema=args.ema, g_labels=args.g_labels,
+        d_mbstd=args.d_mbstd, bone_weight=args.bone_weight, keep_every=args.keep_every,
     )
 
 
@@ -125,8 +116,9 @@ def run_training(config, out, resume=False, progress=True, classifier=None, eval
 
 # Options that, given with --resume, are applied and recorded; any other must agree with the run.
 RESUME_CHANGES = ("epochs", "sample_every", "evaluate_every", "keep_every")
-OPTIONS = ("batch_size", "lr", "lr_d", "beta1", "seed", "width", "d_width", "dim_z", "generator", "upsample",
-           "n_per_class", "d_projection", "ema", "d_augment", "d_mbstd", "g_labels", "bone_weight", "d_motion", "d_classify", "epochs", "sample_every", "evaluate_every", "keep_every")
+OPTIONS = ("batch_size", "lr", "beta1", "seed", "width", "d_width", "dim_z", "generator", "upsample",
+           "n_per_class", "d_projection", "ema", "g_labels", "d_mbstd", "bone_weight", "epochs",
+           "sample_every", "evaluate_every", "keep_every")
 
 
 def checkpoint_bytes(config, num_classes):

@@ -7,6 +7,7 @@ from .init import dcgan_init
 from .labelled_generator import LabelledGenerator
 
 __all__ = [
-    "Generator", "ConvTransposeGenerator", "LabelledGenerator", "Discriminator", "LabelConv2d", "dcgan_init", "check_labels",
+    "Generator", "ConvTransposeGenerator", "LabelledGenerator", "Discriminator", "LabelConv2d", "dcgan_init",
+    "check_labels",
     "label_conv2d_forward", "label_conv2d_backward", "label_maps",
 ]

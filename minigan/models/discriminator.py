@@ -24,9 +24,8 @@ import numpy as np
 
 from minigan.rng import rng_or_default
 
-from ..nn import BatchNorm2d, Conv2d, LeakyReLU, Linear, MinibatchStd, Module, Sequential, Sigmoid, check_input
+from ..nn import BatchNorm2d, Conv2d, LeakyReLU, MinibatchStd, Module, Sequential, Sigmoid, check_input
 from ..nn.functional.conv import conv2d_backward, conv2d_forward
-from ..nn.functional.time_difference import time_difference_backward, time_difference_forward
 from .generator import IMAGE_CHANNELS, IMAGE_SIZE, check_labels
 from .init import dcgan_init
 from .projection import ClassProjection
@@ -163,8 +162,8 @@ class Discriminator(Module):
         64 -> 32 (stem) -> 16 -> 8 -> 4 (blocks) -> 1 (head, 4x4 valid conv)
     """
 
-    def __init__(self, num_classes=60, width=64, projection=False, minibatch_std=0, motion_gain=0.0,
-                 classify=False, *, rng=None, dtype=np.float32):
+    def __init__(self, num_classes=60, width=64, projection=False, minibatch_std=0, *, rng=None,
+                 dtype=np.float32):
         super().__init__()
         for arg, value in (("num_classes", num_classes), ("width", width)):
             if not isinstance(value, (int, np.integer)) or value < 1:
@@ -172,9 +171,7 @@ class Discriminator(Module):
         rng = rng_or_default(rng)
         self.num_classes, self.width = int(num_classes), int(width)
         w = self.width
-        self.motion_gain = float(motion_gain)
-        stem_in = IMAGE_CHANNELS * (2 if self.motion_gain else 1)  # with the time differences beside the image
-        self.stem = LabelConv2d(stem_in, self.num_classes, w, 4, 2, 1, rng=rng, dtype=dtype)
+        self.stem = LabelConv2d(IMAGE_CHANNELS, self.num_classes, w, 4, 2, 1, rng=rng, dtype=dtype)
         self.stem_act = LeakyReLU(NEGATIVE_SLOPE)
         self.blocks = Sequential(
             *[
@@ -196,10 +193,6 @@ class Discriminator(Module):
         self.projection = bool(projection)
         if self.projection:
             self.embed = ClassProjection(self.num_classes, 8 * w * 4 * 4, rng=rng, dtype=dtype)
-        self.classify = bool(classify)
-        self.class_logits = None  # (N, num_classes) of the last forward, with `classify`
-        if self.classify:  # drawn last from `rng`, so the other weights are the same without it
-            self.aux = Linear(8 * w * 4 * 4, self.num_classes, rng=rng, dtype=dtype)
 
     @property
     def dtype(self):
@@ -209,7 +202,7 @@ class Discriminator(Module):
     def config(self):
         """The constructor arguments, to rebuild the model from a checkpoint."""
         return {"num_classes": self.num_classes, "width": self.width, "projection": self.projection,
-                "minibatch_std": self.minibatch_std, "motion_gain": self.motion_gain, "classify": self.classify}
+                "minibatch_std": self.minibatch_std}
 
     def forward(self, x, labels):
         check_input(self, x, ndim=4, channels=IMAGE_CHANNELS, dtype=self.dtype, name="x")
@@ -219,26 +212,21 @@ class Discriminator(Module):
                 f"got shape {x.shape}"
             )
         labels = check_labels(self, labels, self.num_classes, x.shape[0])
-        motion_cache = None
-        if self.motion_gain:
-            x, motion_cache = time_difference_forward(x, self.motion_gain)  # (N, 6, 64, 64)
         h = self.stem_act(self.stem(x, labels))  # (N, w, 32, 32)
         h = self.blocks(h)  # (N, 8w, 4, 4)
         logit = self.head[0](h if self.mbstd is None else self.mbstd(h))  # (N, 1, 1, 1)
         if self.projection:
             logit = logit + self.embed(h.reshape(len(h), -1), labels).reshape(logit.shape)  # (N, 1, 1, 1)
-        if self.classify:
-            self.class_logits = self.aux(h.reshape(len(h), -1))  # (N, num_classes)
         prob = self.head[1](logit)  # (N, 1, 1, 1)
-        self._keep_cache((prob.shape, h.shape, motion_cache))
+        self._keep_cache((prob.shape, h.shape))
         return prob.reshape(-1)  # (N,)
 
-    def backward(self, dprob, input_grad=True, dclass=None):
+    def backward(self, dprob, input_grad=True):
         """dL/d(prob) (N,) -> dL/dx (N, 3, 64, 64); parameter gradients accumulate.
 
         `input_grad=False` returns None: D's own step needs only the parameter gradients, and the
         first layer then skips its input-gradient product."""
-        prob_shape, h_shape, motion_cache = self._take_cache()
+        prob_shape, h_shape = self._take_cache()
         if not isinstance(dprob, np.ndarray) or dprob.shape != prob_shape[:1]:
             raise ValueError(
                 f"Discriminator.backward: expected dprob of shape {prob_shape[:1]}, got {np.shape(dprob)}"
@@ -249,15 +237,8 @@ class Discriminator(Module):
             dh = self.mbstd.backward(dh)  # (N, 8w, 4, 4)
         if self.projection:
             dh = dh + self.embed.backward(dlogit.reshape(-1)).reshape(h_shape)  # (N, 8w, 4, 4)
-        if self.classify:  # the auxiliary classifier's gradient (zero when the caller has none)
-            if dclass is None:
-                dclass = np.zeros((h_shape[0], self.num_classes), dtype=dh.dtype)
-            dh = dh + self.aux.backward(dclass).reshape(h_shape)  # (N, 8w, 4, 4)
         dh = self.blocks.backward(dh)  # (N, w, 32, 32)
-        dx = self.stem.backward(self.stem_act.backward(dh), input_grad=input_grad)  # (N, 3 or 6, 64, 64)
-        if motion_cache is not None and dx is not None:
-            dx = time_difference_backward(dx, motion_cache)  # (N, 3, 64, 64)
-        return dx
+        return self.stem.backward(self.stem_act.backward(dh), input_grad=input_grad)  # (N, 3, 64, 64)
 
     def extra_repr(self):
         projection = ", projection=True" if self.projection else ""

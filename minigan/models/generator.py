@@ -170,7 +170,8 @@ class Generator(_ConditionalGenerator):
                  dtype=np.float32):
         if upsample not in ("bilinear", "nearest"):
             raise ValueError(f"Generator: upsample must be 'bilinear' or 'nearest', got {upsample!r}")
-        super().__init__(dim_z, num_classes, width, functools.partial(upsample_block, mode=upsample), rng, dtype)
+        block = functools.partial(upsample_block, mode=upsample)
+        super().__init__(dim_z, num_classes, width, block, rng, dtype)
         self.upsample = upsample
 
     @property

@@ -77,10 +77,9 @@ def torch_minibatch_std(torch, h, group, eps=1e-8):
     return torch.cat([h, plane], dim=1)
 
 
-def torch_discriminator(torch, num_classes, width, projection=False, minibatch_std=0, classify=False):
+def torch_discriminator(torch, num_classes, width, projection=False, minibatch_std=0):
     """The twin of `Discriminator` (`projection=True`: with the class projection term;
-    `minibatch_std`: with the minibatch standard-deviation channel over groups of that size;
-    `classify`: with the auxiliary classifier `aux`, whose logits the forward leaves in `class_logits`).
+    `minibatch_std`: with the minibatch standard-deviation channel over groups of that size).
 
     Shapes: forward(x (N, 3, 64, 64), labels (N,) int64) -> (N,) probabilities of "real".
     """
@@ -101,19 +100,15 @@ def torch_discriminator(torch, num_classes, width, projection=False, minibatch_s
             self.head = nn.Sequential(nn.Conv2d(head_in, 1, 4, 1, 0, bias=False), nn.Sigmoid())
             if projection:
                 self.embed = nn.Embedding(num_classes, 8 * w * 4 * 4)
-            if classify:
-                self.aux = nn.Linear(8 * w * 4 * 4, num_classes)
-            self.class_logits = None
 
         def forward(self, x, labels):
             maps = nn.functional.one_hot(labels, num_classes).to(x.dtype)[:, :, None, None]
             h = torch.cat([x, maps.expand(-1, -1, x.shape[2], x.shape[3])], dim=1)
             h = self.blocks(self.stem_act(self.stem(h)))
-            logit = self.head[0](torch_minibatch_std(torch, h, minibatch_std) if minibatch_std else h).view(-1)
+            seen = torch_minibatch_std(torch, h, minibatch_std) if minibatch_std else h  # (N, 8w [+ 1], 4, 4)
+            logit = self.head[0](seen).view(-1)
             if projection:
                 logit = logit + (self.embed(labels) * h.flatten(1)).sum(1)
-            if classify:
-                self.class_logits = self.aux(h.flatten(1))
             return self.head[1](logit)
 
     return TorchDiscriminator()
@@ -137,7 +132,7 @@ def twins_of_config(torch, config, num_classes):
     G = torch_generator(torch, config.dim_z, num_classes, config.width, upsample=config.upsample,
                         deconv=config.generator == "convtranspose", labelled=config.g_labels)
     D = torch_discriminator(torch, num_classes, config.d_width, projection=config.d_projection,
-                            minibatch_std=config.d_mbstd, classify=bool(config.d_classify))
+                            minibatch_std=config.d_mbstd)
     dtype = getattr(torch, config.dtype)
     return G.to(dtype), D.to(dtype)
 
@@ -146,7 +141,7 @@ def twin_of(torch, model):
     """A torch twin of `model` holding the same weights and buffers, in the model's dtype."""
     if isinstance(model, Discriminator):
         twin = torch_discriminator(torch, model.num_classes, model.width, projection=model.projection,
-                                   minibatch_std=model.minibatch_std, classify=model.classify)
+                                   minibatch_std=model.minibatch_std)
     else:
         twin = torch_generator(torch, model.dim_z, model.num_classes, model.width,
                                upsample=getattr(model, "upsample", "bilinear"),

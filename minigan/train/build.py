@@ -27,8 +27,7 @@ def build_models(config, num_classes, rng):
     """The generator and discriminator of `config`, initialised from `rng` (G first, then D)."""
     G = build_generator(config, num_classes, rng)
     D = Discriminator(num_classes=num_classes, width=config.d_width, projection=config.d_projection,
-                      minibatch_std=config.d_mbstd, motion_gain=config.d_motion,
-                      classify=bool(config.d_classify), rng=rng,
+                      minibatch_std=config.d_mbstd, rng=rng,
                       dtype=np.dtype(config.dtype))
     return G, D
 

@@ -29,7 +29,6 @@ class TrainConfig:
     upsample: str = "bilinear"
     batch_size: int = 64
     lr: float = 2e-4  # the paper's
-    lr_d: float = 0.0  # D's own learning rate (two time scales); 0: `lr`, as the paper
     beta1: float = 0.5  # DC-GAN's convention; the paper does not give Adam's betas
     beta2: float = 0.999
     epochs: int = 200
@@ -45,9 +44,6 @@ class TrainConfig:
     g_labels: bool = False  # the label planes in every generator block (the paper's further work); off
     d_mbstd: int = 0  # group size of D's minibatch-standard-deviation channel; 0: off
     bone_weight: float = 0.0  # weight of the bone-stretch penalty in G's loss (`bone_penalty.py`); 0: off
-    d_motion: float = 0.0  # D also sees the frame-to-frame differences times this gain; 0: off
-    d_classify: float = 0.0  # weight of the auxiliary classifier's loss (AC-GAN) for D and G; 0: off
-    d_augment: int = 0  # D sees real and fake images shifted in time by up to this many rows; 0: off
     keep_every: int = 0  # epochs between kept snapshot checkpoints (`snapshots.py`); 0: keep none
 
     def __post_init__(self):
@@ -62,8 +58,6 @@ class TrainConfig:
                              f"got {self.width}")
         if not self.lr > 0:
             raise ValueError(f"TrainConfig: lr must be positive, got {self.lr}")
-        if not self.lr_d >= 0:
-            raise ValueError(f"TrainConfig: lr_d must be 0 (the same as lr) or positive, got {self.lr_d}")
         if self.generator not in GENERATORS:
             raise ValueError(f"TrainConfig: generator must be one of {GENERATORS}, got {self.generator!r}")
         if self.upsample not in ("bilinear", "nearest"):
@@ -82,8 +76,6 @@ class TrainConfig:
                              f"got {self.d_mbstd}")
         if not self.bone_weight >= 0:
             raise ValueError(f"TrainConfig: bone_weight must be 0 (off) or positive, got {self.bone_weight}")
-        if not 0 <= self.d_augment < 32:
-            raise ValueError(f"TrainConfig: d_augment must lie in [0, 32) rows (0: off), got {self.d_augment}")
         if self.keep_every < 0:
             raise ValueError(f"TrainConfig: keep_every must be 0 (off) or positive, got {self.keep_every}")
         if self.evaluate_every < 0:

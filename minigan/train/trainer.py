@@ -19,12 +19,11 @@ import ctypes.util
 
 import numpy as np
 
-from minigan.nn import BCELoss, CrossEntropyLoss
-from minigan.nn.functional.time_shift import random_shifts, time_shift_backward, time_shift_forward
+from minigan.nn import BCELoss
 from minigan.optim import Adam
 from minigan.train import checkpoint as ckpt_io
-from minigan.train.bone_penalty import BonePenalty
 from minigan.train.average import standing_statistics, update_average
+from minigan.train.bone_penalty import BonePenalty
 from minigan.train.build import build_models
 from minigan.train.presets import TrainConfig
 
@@ -54,12 +53,9 @@ def reuse_large_buffers():
     return bool(mallopt(_M_MMAP_THRESHOLD, 1 << 30) and mallopt(_M_TRIM_THRESHOLD, 1 << 31))
 
 
-def train_step(G, D, opt_g, opt_d, criterion, x, y, z, shifts=None, penalty=None, penalty_weight=0.0,
-               class_weight=0.0):
+def train_step(G, D, opt_g, opt_d, criterion, x, y, z, penalty=None, penalty_weight=0.0):
     """One D update then one G update. Shapes: x (N, 3, 64, 64), y (N,) int, z (N, dim_z).
 
-    `shifts` (2, N) int, optional: D sees the real images shifted in time by `shifts[0]` and the
-    generated ones by `shifts[1]` (`nn/functional/time_shift.py`), and G learns through the shift.
     `penalty` (images -> (value, dimages)), optional: added to G's loss with `penalty_weight`.
 
     Returns {"loss_d", "loss_g", "d_real", "d_fake"} as floats (d_*: mean D output before D's update).
@@ -70,21 +66,13 @@ def train_step(G, D, opt_g, opt_d, criterion, x, y, z, shifts=None, penalty=None
 
     # -- D step: real batch labelled 1, fake batch labelled 0 -------------------------------------
     opt_d.zero_grad()  # the previous D step's gradients (the G step adds none to D's)
-    if shifts is not None:
-        x, _ = time_shift_forward(x, shifts[0])  # (N, 3, 64, 64)
     p_real = D(x, y)  # (N,)
     _check_finite("D(x)", p_real)
     loss_real = criterion(p_real, ones)
-    dclass = None
-    if class_weight:  # D's auxiliary classifier learns the labels of the real images
-        class_loss = CrossEntropyLoss()
-        class_loss(D.class_logits, y)
-        dclass = class_loss.backward(class_weight)  # (N, K)
-    D.backward(criterion.backward(1.0), input_grad=False, dclass=dclass)  # D's step needs no input gradient
+    D.backward(criterion.backward(1.0), input_grad=False)  # D's step needs no gradient of its input
     fake = G(z, y)  # (N, 3, 64, 64); G's cache is kept for its own backward below
     _check_finite("G(z)", fake)
-    seen, shift_cache = (fake, None) if shifts is None else time_shift_forward(fake, shifts[1])
-    p_fake = D(seen, y)  # (N,)
+    p_fake = D(fake, y)  # (N,)
     _check_finite("D(G(z))", p_fake)
     loss_fake = criterion(p_fake, zeros)
     D.backward(criterion.backward(1.0), input_grad=False)  # D's step ignores G: no input gradient
@@ -94,19 +82,12 @@ def train_step(G, D, opt_g, opt_d, criterion, x, y, z, shifts=None, penalty=None
 
     # -- G step: the same fakes, scored by the updated D, labelled 1 ------------------------------
     opt_g.zero_grad()
-    p_fake_g = D(seen, y)  # (N,)
+    p_fake_g = D(fake, y)  # (N,)
     _check_finite("D(G(z)) in the G step", p_fake_g)
     loss_g = float(criterion(p_fake_g, ones))
     _check_finite("Loss_G", loss_g)
-    dclass = None
-    if class_weight:  # G is also asked for images that D's classifier puts in their class
-        class_loss = CrossEntropyLoss()
-        class_loss(D.class_logits, y)
-        dclass = class_loss.backward(class_weight)  # (N, K)
     with D.parameter_grads_off():  # G's step needs dL/d(fake) only: D's weight-gradient products are skipped
-        dfake = D.backward(criterion.backward(1.0), dclass=dclass)  # (N, 3, 64, 64)
-    if shifts is not None:
-        dfake = time_shift_backward(dfake, shift_cache)  # (N, 3, 64, 64)
+        dfake = D.backward(criterion.backward(1.0))  # (N, 3, 64, 64)
     if penalty is not None:
         _, dpenalty = penalty(fake)  # (N, 3, 64, 64)
         dfake = dfake + penalty_weight * dpenalty
@@ -130,7 +111,7 @@ class GANTrainer:
         self._bone_penalty = None  # made from G's codec at the first step that needs it
         betas = (config.beta1, config.beta2)
         self.opt_g = Adam(self.G.parameters(), lr=config.lr, betas=betas)
-        self.opt_d = Adam(self.D.parameters(), lr=config.lr_d or config.lr, betas=betas)
+        self.opt_d = Adam(self.D.parameters(), lr=config.lr, betas=betas)
         self.criterion = BCELoss()
         self.epoch = 0  # completed epochs
         self.iteration = 0  # completed steps
@@ -139,16 +120,13 @@ class GANTrainer:
 
     def step(self, x, y):
         z = self.rng.standard_normal((len(y), self.config.dim_z)).astype(self.config.dtype)  # (N, dim_z)
-        shifts = None
-        if self.config.d_augment:
-            shifts = random_shifts(self.rng, 2 * len(y), self.config.d_augment).reshape(2, len(y))  # (2, N)
         penalty = None
         if self.config.bone_weight:
             if self._bone_penalty is None:
                 self._bone_penalty = BonePenalty(self.G.codec, np.dtype(self.config.dtype))
             penalty = self._bone_penalty
-        stats = train_step(self.G, self.D, self.opt_g, self.opt_d, self.criterion, x, y, z, shifts,
-                           penalty, self.config.bone_weight, self.config.d_classify)
+        stats = train_step(self.G, self.D, self.opt_g, self.opt_d, self.criterion, x, y, z, penalty,
+                           self.config.bone_weight)
         if self.G_avg is not None:
             update_average(self.G_avg, self.G, self.config.ema)
             self._avg_statistics_stale = True
