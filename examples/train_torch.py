@@ -32,10 +32,13 @@ import time
 
 import numpy as np
 
+from minigan.data.codec import Codec
 from minigan.data.dataset import PseudoImageDataset
 from minigan.models.torch_twin import require_torch, twins_of_config
 from minigan.train import GANTrainer, codec_info, get_preset, load_training_data
 from minigan.train.average import STANDING_BATCH_SIZE, STANDING_BATCHES
+from minigan.train.bone_penalty import EPS as BONE_EPS
+from minigan.train.bone_penalty import BonePenalty
 from minigan.train.presets import TrainConfig
 from minigan.train.torch_checkpoint import FORMAT, check_torch_state, export_checkpoint
 
@@ -61,12 +64,30 @@ def parse_args(argv=None):
 
 
 # -- the step -------------------------------------------------------------------------------------
-def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcontext):
+def bone_penalty(torch, codec_info, weight, dtype):
+    """`weight` x minigan's bone-stretch penalty (`minigan/train/bone_penalty.py`) as a torch function
+    of the generated images (N, 3, 64, 64); None when the run has none (weight 0)."""
+    if not weight:
+        return None
+    reference = BonePenalty(Codec.from_info(codec_info), np.float64)
+    P = torch.from_numpy(reference.P).to(dtype)  # (64, 24)
+    half_span = torch.from_numpy(reference.half_span).to(dtype)[None, :, None, None]  # (1, 3, 1, 1)
+
+    def penalty(images):
+        P_, s_ = P.to(images.device), half_span.to(images.device)
+        lengths = 100 * torch.sqrt(((images @ P_) * s_).pow(2).sum(1) + BONE_EPS / 1e4)  # (N, 64, 24) cm
+        return weight * (lengths - lengths.mean(1, keepdim=True)).pow(2).mean()
+
+    return penalty
+
+
+def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcontext, penalty=None):
     """One D update then one G update, as `minigan.train.loop.train_step`. Shapes: x (N, 3, 64, 64),
     y (N,) int64, z (N, dim_z). Returns the losses and mean D outputs as 0-d tensors (no device sync).
 
     `d_no_sync`: D's `no_sync` under DistributedDataParallel. The G step's backward through D fills
     D's gradients too; nobody uses them (the next D step zeroes them), so they are not all-reduced.
+    `penalty`: a function of the fakes added to G's loss (`bone_penalty`), or None.
     """
     bce = torch.nn.functional.binary_cross_entropy
     ones = torch.ones(len(y), dtype=x.dtype, device=x.device)  # (N,)
@@ -87,7 +108,7 @@ def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcont
     opt_g.zero_grad()
     with d_no_sync():
         loss_g = bce(D(fake, y), ones)
-        loss_g.backward()
+        (loss_g if penalty is None else loss_g + penalty(fake)).backward()
     opt_g.step()
     return {"loss_d": (loss_real + loss_fake).detach(), "loss_g": loss_g.detach(),
             "d_real": p_real.detach().mean(), "d_fake": p_fake.detach().mean()}
@@ -156,6 +177,8 @@ class TorchRun:
         self.epoch_order = None if order is None else order.cpu().numpy()
         self.epoch_batch = int(state["epoch_batch"])
         self.G_step, self.D_step, self.d_no_sync = self.G, self.D, contextlib.nullcontext
+        dtype = getattr(torch, self.config.dtype)
+        self.penalty = bone_penalty(torch, self.data, self.config.bone_weight, dtype)  # None: no penalty
         if distributed:
             ids = [self.device.index] if self.device.type == "cuda" else None
             self.G_step = torch.nn.parallel.DistributedDataParallel(self.G, device_ids=ids)
@@ -164,7 +187,7 @@ class TorchRun:
 
     def step(self, x, y, z):
         stats = train_step(self.torch, self.G_step, self.D_step, self.opt_g, self.opt_d, x, y, z,
-                           self.d_no_sync)
+                           self.d_no_sync, self.penalty)
         if self.G_avg is not None:
             update_average(self.torch, self.G_avg, self.G, self.config.ema)
         return stats

@@ -11,15 +11,19 @@ import numpy as np
 import pytest
 
 from minigan.cli import main
+from minigan.data.codec import Codec
 from minigan.data.prepare import prepare_synthetic
 from minigan.train import GANTrainer, codec_info, get_preset, load_checkpoint, save_checkpoint
 from minigan.train.torch_checkpoint import export_checkpoint, import_checkpoint
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-# Two configurations: the tiny preset's options (projection D, averaged G, bilinear upsampling)
-# and the paper's plain model with the conv-transpose generator of section 4.3.
+# Three configurations: the tiny preset's options (projection D, averaged G, bilinear upsampling),
+# every other option (the label in G's blocks, D's minibatch std, the bone penalty) and the
+# paper's plain model with the conv-transpose generator of section 4.3.
 CONFIGS = {
     "tiny": dict(name="tiny", dim_z=8, width=16, d_width=4, batch_size=6, seed=5),
+    "options": dict(name="tiny", dim_z=8, width=16, d_width=4, batch_size=6, seed=4, g_labels=True, d_mbstd=3,
+                    bone_weight=0.2),
     "convtranspose": dict(name="paper", dim_z=7, width=16, d_width=4, batch_size=6, seed=3,
                           generator="convtranspose", lr=1e-3),
 }
@@ -40,6 +44,7 @@ def data():
 def trained(data, name, dtype="float64", steps=2):
     """A trainer after `steps` minigan steps: non-zero Adam moments and running statistics."""
     t = GANTrainer(get_preset(**CONFIGS[name], dtype=dtype), data.num_classes)
+    t.G.codec = Codec.of(data)  # as `train` sets it: the bone penalty decodes with it
     for i in range(steps):
         t.step(data.images[6 * i:6 * i + 6].astype(dtype), data.labels[6 * i:6 * i + 6])
     t.epoch, t.iteration = 1, steps

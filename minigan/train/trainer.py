@@ -123,6 +123,9 @@ class GANTrainer:
         penalty = None
         if self.config.bone_weight:
             if self._bone_penalty is None:
+                if self.G.codec is None:
+                    raise ValueError("GANTrainer: bone_weight needs the data's codec to decode bones: set "
+                                     "trainer.G.codec = Codec.of(dataset) (train() does)")
                 self._bone_penalty = BonePenalty(self.G.codec, np.dtype(self.config.dtype))
             penalty = self._bone_penalty
         stats = train_step(self.G, self.D, self.opt_g, self.opt_d, self.criterion, x, y, z, penalty,
