@@ -1,0 +1,65 @@
+"""The tables of results/tiny_preset/README.md, from the evaluation files of the measured runs.
+
+    python results/tiny_preset/summarize.py            # prints the Markdown tables
+
+Each `runs/SETTING_sSEED.json` is the `evaluation.json` that `minigan evaluate --checkpoint RUN` wrote
+for `minigan demo --seed SEED OPTIONS` (OPTIONS: `settings.json`, one entry per SETTING).
+"""
+import json
+import pathlib
+
+import numpy as np
+
+HERE = pathlib.Path(__file__).resolve().parent
+COLUMNS = ("accuracy", "worst class", "FID (class avg)", "diversity", "multimodality", "bone std (cm)",
+           "joint speed (m/s)")
+
+
+def metrics(result):
+    g = result["generated"]
+    return (g["accuracy"]["overall"], min(g["accuracy"]["per_class"]), g["fid"]["average"], g["diversity"],
+            g["multimodality"], g["motion"]["bone_std_cm"], g["motion"]["mean_mps"])
+
+
+def targets(real):
+    """The issue's targets for the tiny preset, from the real data's values."""
+    return (f">= 0.9 | - | - | {0.9 * real['diversity']:.1f}-{1.1 * real['diversity']:.1f} | "
+            f">= {0.7 * real['multimodality']:.2f} | <= {2 * real['motion']['bone_std_cm']:.2f} | "
+            f"{0.75 * real['motion']['mean_mps']:.3f}-{1.25 * real['motion']['mean_mps']:.3f}")
+
+
+def table(settings, runs):
+    lines = ["| setting | seed | " + " | ".join(COLUMNS) + " |", "|---|---|" + "---|" * len(COLUMNS)]
+    real = None
+    for name, options in settings.items():
+        rows = []
+        for path in sorted(runs.get(name, []), key=lambda p: int(p.stem.rsplit("_s", 1)[1])):
+            result = json.loads(path.read_text())
+            real = real or result["real"]
+            rows.append(metrics(result))
+            seed = path.stem.rsplit("_s", 1)[1]
+            lines.append(f"| `{options or '(the preset)'}` | {seed} | "
+                         + " | ".join(f"{v:.3g}" for v in rows[-1]) + " |")
+        if len(rows) > 1:
+            mean = np.mean(rows, axis=0)
+            lines.append(f"| `{options or '(the preset)'}` | mean | " + " | ".join(f"**{v:.3g}**" for v in mean)
+                         + " |")
+    if real is not None:
+        r = (1.0, 1.0, 0.0, real["diversity"], real["multimodality"], real["motion"]["bone_std_cm"],
+             real["motion"]["mean_mps"])
+        lines.append("| real (test vs train) | | " + " | ".join(f"{v:.3g}" for v in r) + " |")
+        lines.append("| target | | " + targets(real) + " |")
+    return "\n".join(lines)
+
+
+def main():
+    for group in ("final", "screening"):
+        settings = json.loads((HERE / f"{group}.json").read_text())
+        runs = {}
+        for path in (HERE / "runs" / group).glob("*.json"):
+            runs.setdefault(path.stem.rsplit("_s", 1)[0], []).append(path)
+        print(f"## {group}\n\n{table(settings, runs)}\n")
+
+
+if __name__ == "__main__":
+    main()
