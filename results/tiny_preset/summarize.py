@@ -1,6 +1,6 @@
-"""The tables of results/tiny_preset/README.md, from the evaluation files of the measured runs.
+"""results/tiny_preset/README.md, written from the evaluation files of the measured runs.
 
-    python results/tiny_preset/summarize.py            # prints the Markdown tables
+    python results/tiny_preset/summarize.py            # rewrites README.md beside this file
 
 Each `runs/SETTING_sSEED.json` is the `evaluation.json` that `minigan evaluate --checkpoint RUN` wrote
 for `minigan demo --seed SEED OPTIONS` (OPTIONS: `settings.json`, one entry per SETTING).
@@ -52,13 +52,22 @@ def table(settings, runs):
     return "\n".join(lines)
 
 
-def main():
+def tables():
+    out = {}
     for group in ("final", "screening"):
         settings = json.loads((HERE / f"{group}.json").read_text())
         runs = {}
         for path in (HERE / "runs" / group).glob("*.json"):
             runs.setdefault(path.stem.rsplit("_s", 1)[0], []).append(path)
-        print(f"## {group}\n\n{table(settings, runs)}\n")
+        out[group] = table(settings, runs)
+    return out
+
+
+def main():
+    t = tables()
+    text = (HERE / "intro.md").read_text().format(final=t["final"], screening=t["screening"])
+    (HERE / "README.md").write_text(text)
+    print(f"wrote {HERE / 'README.md'}")
 
 
 if __name__ == "__main__":

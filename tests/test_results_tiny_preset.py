@@ -1,0 +1,28 @@
+"""results/tiny_preset/README.md is what its script writes from the evaluation files beside it."""
+import importlib.util
+import json
+import pathlib
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+HERE = ROOT / "results" / "tiny_preset"
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("summarize", HERE / "summarize.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_readme_is_current():
+    module = _script()
+    t = module.tables()
+    expected = (HERE / "intro.md").read_text().format(final=t["final"], screening=t["screening"])
+    assert (HERE / "README.md").read_text() == expected, "run: python results/tiny_preset/summarize.py"
+
+
+def test_every_listed_setting_has_runs_and_every_run_a_setting():
+    for group in ("final", "screening"):
+        settings = json.loads((HERE / f"{group}.json").read_text())
+        stems = {p.stem.rsplit("_s", 1)[0] for p in (HERE / "runs" / group).glob("*.json")}
+        assert stems == set(settings), group
