@@ -26,3 +26,8 @@ def test_every_listed_setting_has_runs_and_every_run_a_setting():
         settings = json.loads((HERE / f"{group}.json").read_text())
         stems = {p.stem.rsplit("_s", 1)[0] for p in (HERE / "runs" / group).glob("*.json")}
         assert stems == set(settings), group
+
+
+def test_the_main_readme_shows_the_same_table():
+    final = _script().tables()["final"]
+    assert final in (ROOT / "README.md").read_text(), "paste results/tiny_preset's final table into README.md"

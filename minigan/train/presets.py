@@ -105,10 +105,10 @@ PRESETS = {
     # lr 5e-4 (one of the paper's section 4.5 settings) gets there in them where 2e-4 lags behind.
     # A D this narrow hears the label planes of its input faintly, and G's classes swap from epoch
     # to epoch: the projection term and the averaged G (decay 0.99, ~4 epochs) make them hold.
-    # D's minibatch-std channel (groups of 4) lets it see a batch that varies too little; measured
-    # over seeds 0-5 in results/tiny_preset/ (recognition and FID better than without it).
+    # The other options (minibatch std, labels in G's blocks, the bone penalty) were measured over
+    # seeds in results/tiny_preset/ and did not make the runs more reliable: they stay off here.
     "tiny": TrainConfig(preset="tiny", dim_z=32, width=64, d_width=8, batch_size=64, lr=5e-4, epochs=40,
-                        n_per_class=200, sample_every=2, d_projection=True, ema=0.99, d_mbstd=4),
+                        n_per_class=200, sample_every=2, d_projection=True, ema=0.99),
 }
 
 

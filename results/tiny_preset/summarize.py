@@ -45,8 +45,8 @@ def table(settings, runs):
             lines.append(f"| `{options or '(the preset)'}` | mean | " + " | ".join(f"**{v:.3g}**" for v in mean)
                          + " |")
     if real is not None:
-        r = (1.0, 1.0, 0.0, real["diversity"], real["multimodality"], real["motion"]["bone_std_cm"],
-             real["motion"]["mean_mps"])
+        r = (real["accuracy"]["overall"], min(real["accuracy"]["per_class"]), real["fid"]["average"],
+             real["diversity"], real["multimodality"], real["motion"]["bone_std_cm"], real["motion"]["mean_mps"])
         lines.append("| real (test vs train) | | " + " | ".join(f"{v:.3g}" for v in r) + " |")
         lines.append("| target | | " + targets(real) + " |")
     return "\n".join(lines)
