@@ -42,11 +42,12 @@ def table(settings, runs):
                          + " | ".join(f"{v:.3g}" for v in rows[-1]) + " |")
         if len(rows) > 1:
             mean = np.mean(rows, axis=0)
-            lines.append(f"| `{options or '(the preset)'}` | mean | " + " | ".join(f"**{v:.3g}**" for v in mean)
-                         + " |")
+            cells = " | ".join(f"**{v:.3g}**" for v in mean)
+            lines.append(f"| `{options or '(the preset)'}` | mean | {cells} |")
     if real is not None:
         r = (real["accuracy"]["overall"], min(real["accuracy"]["per_class"]), real["fid"]["average"],
-             real["diversity"], real["multimodality"], real["motion"]["bone_std_cm"], real["motion"]["mean_mps"])
+             real["diversity"], real["multimodality"], real["motion"]["bone_std_cm"],
+             real["motion"]["mean_mps"])
         lines.append("| real (test vs train) | | " + " | ".join(f"{v:.3g}" for v in r) + " |")
         lines.append("| target | | " + targets(real) + " |")
     return "\n".join(lines)
