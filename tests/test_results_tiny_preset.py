@@ -24,7 +24,7 @@ def test_readme_is_current():
 def test_every_listed_setting_has_runs_and_every_run_a_setting():
     for group in ("final", "screening"):
         settings = json.loads((HERE / f"{group}.json").read_text())
-        stems = {p.stem.rsplit("_s", 1)[0] for p in (HERE / "runs" / group).glob("*.json")}
+        stems = {p.stem.rsplit("_s", 1)[0] for p in (HERE / "evaluations" / group).glob("*.json")}
         assert stems == set(settings), group
 
 

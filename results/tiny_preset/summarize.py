@@ -2,8 +2,9 @@
 
     python results/tiny_preset/summarize.py            # rewrites README.md beside this file
 
-Each `runs/SETTING_sSEED.json` is the `evaluation.json` that `minigan evaluate --checkpoint RUN` wrote
-for `minigan demo --seed SEED OPTIONS` (OPTIONS: `settings.json`, one entry per SETTING).
+Each `evaluations/GROUP/SETTING_sSEED.json` is the `evaluation.json` that
+`minigan evaluate --checkpoint RUN` wrote for `minigan demo --seed SEED OPTIONS --out RUN`
+(OPTIONS: `GROUP.json`, one entry per SETTING).
 """
 import json
 import pathlib
@@ -58,7 +59,7 @@ def tables():
     for group in ("final", "screening"):
         settings = json.loads((HERE / f"{group}.json").read_text())
         runs = {}
-        for path in (HERE / "runs" / group).glob("*.json"):
+        for path in (HERE / "evaluations" / group).glob("*.json"):
             runs.setdefault(path.stem.rsplit("_s", 1)[0], []).append(path)
         out[group] = table(settings, runs)
     return out
