@@ -1,10 +1,11 @@
 """D's minibatch standard-deviation option: kernel, loop reference, finite differences, torch twin."""
 import numpy as np
 import pytest
+from twin_checks import assert_parameter_grads_match, random_affine
 
 from minigan.models import Discriminator
 from minigan.models.torch_twin import torch_minibatch_std, twin_of
-from minigan.nn import BatchNorm2d, BCELoss, MinibatchStd, gradcheck, numerical_gradient, rel_error
+from minigan.nn import BCELoss, MinibatchStd, gradcheck, numerical_gradient, rel_error
 from minigan.nn.functional.minibatch_std import (
     group_size,
     minibatch_std_backward,
@@ -61,17 +62,10 @@ def test_module_gradcheck_and_errors(rng):
         MinibatchStd(4)(rng.standard_normal((8, 3)))
 
 
-def _random_affine(D, rng):
-    for m in D.modules():  # BatchNorm's default ones and zeros would hide a wrong affine gradient
-        if isinstance(m, BatchNorm2d):
-            m.weight.data = rng.uniform(0.5, 1.5, m.weight.shape)
-            m.bias.data = rng.uniform(-0.5, 0.5, m.bias.shape)
-
-
 def test_discriminator_with_minibatch_std_matches_torch(torch, rng):
     D = Discriminator(num_classes=3, width=8, projection=True, minibatch_std=4,
                       rng=np.random.default_rng(5)).double()
-    _random_affine(D, rng)
+    random_affine(D, rng)
     # The head weight of the extra channel as large as the others, so a wrong gradient shows.
     D.head[0].weight.data[:, -1] = rng.normal(0, 0.5, D.head[0].weight.shape[2:])
     assert D.head[0].weight.shape == (1, 8 * 8 + 1, 4, 4)
@@ -87,10 +81,7 @@ def test_discriminator_with_minibatch_std_matches_torch(torch, rng):
     tloss.backward()
     np.testing.assert_allclose(loss, tloss.item(), rtol=1e-10)
     np.testing.assert_allclose(dx, tx.grad.numpy(), rtol=1e-8, atol=1e-8 * np.abs(dx).max())
-    tparams = dict(twin.named_parameters())
-    for name, p in D.named_parameters():
-        t = tparams[name].grad.numpy()
-        np.testing.assert_allclose(p.grad, t, rtol=1e-8, atol=1e-8 * np.abs(t).max(), err_msg=name)
+    assert_parameter_grads_match(D, twin)
 
 
 def test_discriminator_without_it_is_unchanged():

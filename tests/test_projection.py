@@ -1,6 +1,7 @@
 """The projection discriminator option: the kernel against loops, D against its torch twin, gradcheck."""
 import numpy as np
 import pytest
+from twin_checks import assert_parameter_grads_match, random_affine
 
 from minigan.models import Discriminator
 from minigan.models.projection import (
@@ -12,7 +13,7 @@ from minigan.models.projection import (
     projection_naive,
 )
 from minigan.models.torch_twin import twin_of
-from minigan.nn import BatchNorm2d, BCELoss, gradcheck, numerical_gradient, rel_error
+from minigan.nn import BCELoss, gradcheck, numerical_gradient, rel_error
 
 
 def test_kernel_matches_the_loops(rng):
@@ -65,18 +66,15 @@ def test_other_weights_are_the_same_with_and_without_projection():
         np.testing.assert_array_equal(proj[k], v)
 
 
-def _random_affine(D, rng):
-    for m in D.modules():  # BatchNorm's default ones and zeros would hide a wrong affine gradient
-        if isinstance(m, BatchNorm2d):
-            m.weight.data = rng.uniform(0.5, 1.5, m.weight.shape)
-            m.bias.data = rng.uniform(-0.5, 0.5, m.bias.shape)
+def _random_weights(D, rng):
+    random_affine(D, rng)
     # A class vector as large as the head's weights, so the projection term moves the output.
     D.embed.weight.data = rng.normal(0, 0.05, D.embed.weight.shape)
 
 
 def test_projection_discriminator_matches_torch(torch, rng):
     D = Discriminator(num_classes=5, width=8, projection=True, rng=np.random.default_rng(4)).double()
-    _random_affine(D, rng)
+    _random_weights(D, rng)
     twin = twin_of(torch, D)
     x = rng.uniform(-1, 1, (4, 3, 64, 64))
     labels = np.array([4, 0, 4, 2])
@@ -89,17 +87,13 @@ def test_projection_discriminator_matches_torch(torch, rng):
     tloss.backward()
     np.testing.assert_allclose(loss, tloss.item(), rtol=1e-10)
     np.testing.assert_allclose(dx, tx.grad.numpy(), rtol=1e-8, atol=1e-8 * np.abs(dx).max())
-    tparams = dict(twin.named_parameters())
-    assert set(tparams) == {n for n, _ in D.named_parameters()}
-    for name, p in D.named_parameters():
-        t = tparams[name].grad.numpy()
-        np.testing.assert_allclose(p.grad, t, rtol=1e-8, atol=1e-8 * np.abs(t).max(), err_msg=name)
+    assert_parameter_grads_match(D, twin)
 
 
 def test_projection_discriminator_gradcheck(rng):
     # Two classes, both in the batch, so every probed entry of the class vectors has a gradient.
     D = Discriminator(num_classes=2, width=8, projection=True, rng=np.random.default_rng(4)).double()
-    _random_affine(D, rng)
+    _random_weights(D, rng)
     x = rng.uniform(-1, 1, (3, 3, 64, 64))
     errors = gradcheck(D, x, np.array([1, 0, 1]), max_elements=4, seed=1)
     assert errors["input"] < 1e-6 and errors["embed.weight"] < 1e-6 and errors["stem.weight"] < 1e-6
