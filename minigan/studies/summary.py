@@ -3,6 +3,7 @@ the wall time, the reasoning) and the figures, all in the study's folder."""
 
 import csv
 import math
+import os
 import platform
 import time
 
@@ -99,6 +100,13 @@ def _sizes_text(ctx, records):
     )
 
 
+def _threads_text():
+    """How many cores the BLAS may use: timings depend on it, and two studies may share a machine."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    threads = os.environ.get("OMP_NUM_THREADS") or os.environ.get("OPENBLAS_NUM_THREADS")
+    return f"{threads} thread(s) of {cores} cores" if threads else f"{cores} cores"
+
+
 def write_summary(ctx, settings, records, command, seconds):
     """Write summary.md, summary.csv and the study's figures into `ctx.out`; returns the written paths."""
     study = ctx.study
@@ -121,7 +129,7 @@ def write_summary(ctx, settings, records, command, seconds):
         "",
         f"Wall time of the invocation that wrote this: {seconds / 60:.1f} min; training and evaluation "
         "of all "
-        f"{len(records)} runs: {compute / 60:.1f} min (on {platform.machine()}, "
+        f"{len(records)} runs: {compute / 60:.1f} min (on {platform.machine()}, {_threads_text()}, "
         f"{time.strftime('%Y-%m-%d', time.gmtime())}).",
         "",
         "## Setup",
