@@ -18,7 +18,7 @@ from minigan.studies import STUDIES
 from minigan.studies.augment import few_shot
 from minigan.studies.latent import coordinate_effects, facing_angle
 from minigan.studies.order import reorder_dataset
-from minigan.studies.summary import mean_std
+from minigan.studies.stats import mean_std
 from minigan.studies.training import evaluation_steps
 from minigan.studies.upsampling import steps_to_reach
 
@@ -43,7 +43,7 @@ def check_written(out_text, out_dir, figures):
     for p in written:
         assert (out_dir / p.rsplit("/", 1)[-1]).is_file(), p
     md = (out_dir / "summary.md").read_text()
-    assert "Quick mode" in md and "minigan study" in md and "Wall time" in md
+    assert "Quick mode" in md and "minigan study" in md and "min of wall time" in md
     for fig in figures:
         assert f"({fig})" in md  # every figure is shown in the summary
     with open(out_dir / "summary.csv", newline="") as f:
@@ -64,9 +64,16 @@ def check_written(out_text, out_dir, figures):
     ],
 )
 def test_quick_study_end_to_end(capsys, tmp_path, data, name, figures):
-    code, out, err = study(capsys, name, tmp_path / name, data)
+    # snapshots' claim correlates FID with accuracy over a run: it needs 3 evaluations after the start
+    extra = ["--evaluations", "3"] if name == "snapshots" else []
+    code, out, err = study(capsys, name, tmp_path / name, data, *extra)
     assert code == 0, err
     md, rows = check_written(out, tmp_path / name, figures)
+    # The paper's claims this study measures: in the summary and in claims.json, in claim_texts' order
+    found = json.loads((tmp_path / name / "claims.json").read_text())
+    assert [c["claim"] for c in found] == [c for c, _ in STUDIES[name].claim_texts]
+    assert all(c["measured"] and c["holds"] for c in found)
+    assert "## The paper's claims, measured here" in md and found[0]["holds"] in md
     settings = json.loads((tmp_path / name / "study.json").read_text())["settings"]
     for s in settings:
         record = json.loads((tmp_path / name / "runs" / s / "seed_0" / "run.json").read_text())

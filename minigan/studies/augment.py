@@ -14,10 +14,10 @@ import numpy as np
 from minigan.classifier import evaluate_accuracy, train_classifier
 from minigan.commands._common import CLIError
 from minigan.sampling import generate_images
-from minigan.studies import figures
+from minigan.studies import claims, figures
 from minigan.studies.measure import Measure
 from minigan.studies.runner import Setting, Sizes, Study, train_gan
-from minigan.studies.summary import fmt, mean_std
+from minigan.studies.stats import fmt, mean_std
 from minigan.train import load_generator
 
 GENERATED_PER_CLASS = 100
@@ -177,5 +177,26 @@ class AugmentStudy(Study):
         ]
         return rows, "\n".join(body), paths
 
+
+    claim_texts = (("generated samples help a classifier trained on few real ones", "(motivation)"),)
+
+    def claims(self, ctx, records):
+        groups = figures.by_setting(records, self.settings(ctx))
+        gains = [(s.value, [r["augment"]["gain"] for r in runs]) for s, runs in groups if runs]
+        if not gains:
+            return []
+        measured = "accuracy gain: " + ", ".join(f"k {k} {claims.ms(g, '+.3f')}" for k, g in gains)
+        helped = [k for k, g in gains if claims.clearly_lower([0.0] * len(g), g) == claims.YES]
+        hurt = [k for k, g in gains if claims.clearly_lower(g, [0.0] * len(g)) == claims.YES]
+        if helped:
+            holds = f"{claims.YES} at k = {', '.join(map(str, helped))}" + (
+                f"; it hurts at k = {', '.join(map(str, hurt))}" if hurt else ""
+            )
+        elif hurt:
+            holds = f"{claims.NO}: it hurts at k = {', '.join(map(str, hurt))}"
+        else:
+            holds = f"{claims.UNRESOLVED}: no gain larger than its seed std"
+        text, figure = self.claim_texts[0]
+        return [claims.Claim(text, figure, measured, holds, f"minigan study {self.name}")]
 
 STUDY = AugmentStudy()

@@ -1,5 +1,6 @@
 """`minigan study batch`: the batch size, compared at equal samples seen (the paper's Figure 11)."""
 
+from minigan.studies import claims, figures
 from minigan.studies.runner import Sizes
 from minigan.studies.sweep import SweepStudy, samples_seen_text
 
@@ -37,5 +38,12 @@ class BatchStudy(SweepStudy):
             "averages over twice the samples it does at 64."
         )
 
+
+    claim_texts = (("batch 64 gives clearly the best FID (equal samples seen)", "Fig. 11"),)
+
+    def claims(self, ctx, records):
+        measured, holds = claims.best_of(figures.by_setting(records, self.settings(ctx)), self.default_label)
+        text, figure = self.claim_texts[0]
+        return [claims.Claim(text, figure, f"final FID: {measured}", holds, f"minigan study {self.name}")]
 
 STUDY = BatchStudy()

@@ -15,14 +15,18 @@ import numpy as np
 from minigan import viz
 from minigan.commands._common import CLIError
 from minigan.sampling import generate_images
-from minigan.studies import figures
+from minigan.studies import claims, figures
 from minigan.studies.runner import Setting, Sizes, Study, train_gan
-from minigan.studies.summary import fmt, mean_std
+from minigan.studies.stats import fmt, mean_std
 from minigan.train import load_generator
 
 DIM_Z = 5
 VALUES = np.linspace(-1.0, 1.0, 9)
 BASES = 8
+# A coordinate steers the facing angle when it turns the body at least this many times as far as the
+# next coordinate does, almost monotonically (|correlation of angle with value| at least STEER_CORR).
+STEER_FACTOR = 2.0
+STEER_CORR = 0.8
 LEFT_HIP, RIGHT_HIP = 12, 16  # 0-based joints 13 and 17
 
 
@@ -179,6 +183,34 @@ class LatentStudy(Study):
         fig = viz.plot_pose_strips(seqs, [f"z[{d}] = {v:+.1f}" for v in values], n_poses=n_poses)
         fig.savefig(path, dpi=70)
         return path
+
+    claim_texts = (("one latent coordinate steers the body's initial orientation", "Fig. 13"),)
+
+    def claims(self, ctx, records):
+        if not records:
+            return []
+        # Per seed: the coordinate that turns the body most, the next one, and its correlation.
+        top, second, corr, steers = [], [], [], 0
+        for r in records:
+            span = np.asarray(r["latent"]["range_deg"])  # (dim_z,) degrees
+            order = np.argsort(span)[::-1]
+            top.append(float(span[order[0]]))
+            second.append(float(span[order[1]]) if len(span) > 1 else 0.0)
+            corr.append(abs(float(r["latent"]["corr"][order[0]])))
+            steers += top[-1] >= STEER_FACTOR * second[-1] and corr[-1] >= STEER_CORR
+        measured = (
+            f"the strongest coordinate turns the body {claims.ms(top)} deg over [-1, 1], the next "
+            f"{claims.ms(second)} deg; its absolute correlation with the value {claims.ms(corr, '.2f')}"
+        )
+        rule = f"(>= {STEER_FACTOR:g}x the next, absolute correlation >= {STEER_CORR:g})"
+        if steers == len(records):
+            holds = f"{claims.YES}: in every seed {rule}"
+        elif steers:
+            holds = f"{claims.PARTLY}: in {steers} of {len(records)} seeds {rule}"
+        else:
+            holds = f"{claims.NO}: in no seed {rule}"
+        text, figure = self.claim_texts[0]
+        return [claims.Claim(text, figure, measured, holds, f"minigan study {self.name}")]
 
 
 def raise_values(study):

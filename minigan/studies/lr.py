@@ -1,5 +1,6 @@
 """`minigan study lr`: the learning rate of both Adams (the paper's Figure 10)."""
 
+from minigan.studies import claims, figures
 from minigan.studies.runner import Sizes
 from minigan.studies.sweep import SweepStudy
 
@@ -29,5 +30,12 @@ class LearningRateStudy(SweepStudy):
             "late-training rise of FID at high rates cannot show."
         )
 
+
+    claim_texts = (("at the end, the four learning rates reach similar FIDs", "Fig. 10"),)
+
+    def claims(self, ctx, records):
+        measured, holds = claims.all_similar(figures.by_setting(records, self.settings(ctx)))
+        text, figure = self.claim_texts[0]
+        return [claims.Claim(text, figure, f"final FID: {measured}", holds, f"minigan study {self.name}")]
 
 STUDY = LearningRateStudy()

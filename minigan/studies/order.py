@@ -13,10 +13,10 @@ import dataclasses
 import numpy as np
 
 from minigan.data import tssi
-from minigan.studies import figures, pictures
+from minigan.studies import claims, figures, pictures
 from minigan.studies.measure import Measure
 from minigan.studies.runner import Setting, Sizes, Study, train_gan
-from minigan.studies.summary import fmt, mean_std, separation
+from minigan.studies.stats import fmt, mean_std, separation
 
 ORDERS = ("tssi", "plain")
 METRICS = (
@@ -132,6 +132,28 @@ class OrderStudy(Study):
             verdict,
         ]
         return rows, "\n".join(body), paths
+
+    claim_texts = (("without the TSSI order the skeletons are not realistic", "Fig. 9"),)
+
+    def claims(self, ctx, records):
+        runs = {s.name: rs for s, rs in figures.by_setting(records, self.settings(ctx))}
+        if not runs.get("tssi") or not runs.get("plain"):
+            return []
+        fid = {o: [r["final"]["fid_average"] for r in runs[o]] for o in ORDERS}
+        bone = {o: [r["final"]["bone_std_cm"] for r in runs[o]] for o in ORDERS}
+        measured = (
+            f"FID (re-encoded in TSSI): TSSI {claims.ms(fid['tssi'])}, plain {claims.ms(fid['plain'])}; "
+            f"bone length std: TSSI {claims.ms(bone['tssi'])} cm, plain {claims.ms(bone['plain'])} cm"
+        )
+        by_fid, by_bone = claims.clearly_lower(fid["tssi"], fid["plain"]), claims.clearly_lower(
+            bone["tssi"], bone["plain"]
+        )
+        if by_fid == by_bone:
+            holds = f"{by_fid} (FID and bone lengths agree)"
+        else:
+            holds = f"{claims.PARTLY}: by FID {by_fid}, by bone lengths {by_bone}"
+        text, figure = self.claim_texts[0]
+        return [claims.Claim(text, figure, measured, holds, f"minigan study {self.name}")]
 
 
 STUDY = OrderStudy()

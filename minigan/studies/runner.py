@@ -118,6 +118,13 @@ class Study:
         """-> (rows: [(setting_label, metric, [values by seed])], markdown: str, figures: [path])."""
         raise NotImplementedError
 
+    # The paper's claims this study measures: [(claim, figure)], in the order `claims` returns them.
+    claim_texts = ()
+
+    def claims(self, ctx, records):
+        """-> [claims.Claim], one per `claim_texts` entry: what was measured and whether it holds."""
+        return []
+
     def estimate_minutes(self, sizes):
         """Compute of a full run of this study at `sizes`, from the measured per-sample cost."""
         n_runs = len(self.values or (None,)) * sizes.seeds
@@ -312,7 +319,7 @@ def run_study(ctx, command, log=print):
     ctx.classifier.check_dataset(ctx.dataset)  # a one-line ValueError before any training time is spent
     _check_folder(ctx)
     start = time.perf_counter()
-    records = []
+    records, trained = [], 0
     for setting in settings:
         for seed in range(ctx.sizes.seeds):
             run_dir = ctx.out / "runs" / setting.name / f"seed_{seed}"
@@ -323,9 +330,10 @@ def run_study(ctx, command, log=print):
                 continue
             log(f"{study.name}: {setting.label}, seed {seed}: training in {run_dir}")
             record = study.run(ctx, setting, seed, run_dir)
+            trained += 1
             record_path.write_text(json.dumps(record, indent=1, default=_json_default) + "\n")
             records.append(json.loads(record_path.read_text()))
-    return write_summary(ctx, settings, records, command, time.perf_counter() - start)
+    return write_summary(ctx, settings, records, command, time.perf_counter() - start, trained)
 
 
 def _json_default(obj):

@@ -9,13 +9,19 @@ point, every class, pseudo-image and decoded poses. The recognition accuracy of 
 samples is a second, independent opinion on whether the lower-FID snapshot is the better one.
 """
 
-from minigan.studies import figures
+import numpy as np
+from scipy.stats import spearmanr
+
+from minigan.studies import claims, figures
 from minigan.studies.latent import raise_values
 from minigan.studies.runner import Setting, Sizes, Study, train_gan
-from minigan.studies.summary import fmt
+from minigan.studies.stats import fmt
 from minigan.studies.training import list_step_snapshots
 from minigan.train import load_generator
 from minigan.viz import save_sample_grid
+
+# FID and recognition accuracy agree over a run when their rank correlation is at most -AGREE_RHO.
+AGREE_RHO = 0.5
 
 
 class SnapshotsStudy(Study):
@@ -86,6 +92,34 @@ class SnapshotsStudy(Study):
             body.append("Fewer than two snapshots were kept: no comparison of sample grids.")
         return rows, "\n".join(body), paths
 
+
+    claim_texts = (("a lower FID looks better", "Fig. 4, 5"),)
+
+    def claims(self, ctx, records):
+        # "Looks better" measured by the shipped classifier: over a run's evaluations after the
+        # start, lower FID should go with higher recognition accuracy (a negative rank correlation).
+        rhos = []
+        for r in records:
+            points = [p for p in r["curve"][1:] if np.isfinite([p["fid_average"], p["accuracy"]]).all()]
+            if len(points) >= 3:
+                rho = spearmanr([p["fid_average"] for p in points], [p["accuracy"] for p in points])[0]
+                rhos.append(float(rho) if np.isfinite(rho) else 0.0)
+        if not rhos:
+            return []
+        measured = (
+            f"rank correlation of FID with recognition accuracy over each run's evaluations: "
+            f"{claims.ms(rhos, '.2f')} (per seed {', '.join(format(v, '.2f') for v in rhos)})"
+        )
+        agree = sum(v <= -AGREE_RHO for v in rhos)
+        rule = f"(rho <= -{AGREE_RHO:g})"
+        if agree == len(rhos):
+            holds = f"{claims.YES}: in every seed {rule}"
+        elif agree:
+            holds = f"{claims.PARTLY}: in {agree} of {len(rhos)} seeds {rule}"
+        else:
+            holds = f"{claims.NO}: in no seed {rule}"
+        text, figure = self.claim_texts[0]
+        return [claims.Claim(text, figure, measured, holds, f"minigan study {self.name}")]
 
 STUDY = SnapshotsStudy()
 

@@ -7,38 +7,13 @@ import os
 import platform
 import time
 
-import numpy as np
+from minigan.studies import claims
+from minigan.studies.stats import fmt, fmt_mean_std, mean_std
 
 QUICK_NOTE = (
     "**Quick mode: a smoke test of the machinery, not a measurement.** A model of width 8 trained for "
     "a few steps on a few samples per class; no number here says anything about the paper's claims."
 )
-
-
-def mean_std(values):
-    """Mean and sample standard deviation (ddof 1; 0 for one value) of the finite values, NaN if none."""
-    v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=np.float64)
-    if v.size == 0:
-        return float("nan"), float("nan")
-    return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
-
-
-def fmt(x, spec=".3g"):
-    return "-" if x is None or not math.isfinite(x) else format(x, spec)
-
-
-def fmt_mean_std(values, spec=".3g"):
-    m, s = mean_std(values)
-    return f"{fmt(m, spec)} ± {fmt(s, spec)}"
-
-
-def separation(m1, s1, m2, s2, n_seeds):
-    """How two means compare given their stds: the words a summary uses."""
-    if n_seeds < 2:
-        return "one seed only, so no spread to judge the difference by"
-    if abs(m1 - m2) > s1 + s2:
-        return "separated by more than the two stds"
-    return "within the stds: not resolved at this number of seeds"
 
 
 def table(rows, seeds):
@@ -107,11 +82,12 @@ def _threads_text():
     return f"{threads} thread(s) of {cores} cores" if threads else f"{cores} cores"
 
 
-def write_summary(ctx, settings, records, command, seconds):
+def write_summary(ctx, settings, records, command, seconds, trained=None):
     """Write summary.md, summary.csv and the study's figures into `ctx.out`; returns the written paths."""
     study = ctx.study
     seeds = list(range(ctx.sizes.seeds))
     rows, body, figure_paths = study.summarize(ctx, records)
+    found = study.claims(ctx, records)  # [Claim]: the paper's claims, measured
     csv_path = ctx.out / "summary.csv"
     write_csv(csv_path, rows, seeds)
     compute = sum(r.get("seconds", 0.0) for r in records)
@@ -127,15 +103,18 @@ def write_summary(ctx, settings, records, command, seconds):
         command,
         "```",
         "",
-        f"Wall time of the invocation that wrote this: {seconds / 60:.1f} min; training and evaluation "
-        "of all "
-        f"{len(records)} runs: {compute / 60:.1f} min (on {platform.machine()}, {_threads_text()}, "
-        f"{time.strftime('%Y-%m-%d', time.gmtime())}).",
+        f"Training and evaluation of all {len(records)} runs: {compute / 60:.1f} min of wall time "
+        f"(on {platform.machine()}, {_threads_text()}, {time.strftime('%Y-%m-%d', time.gmtime())}); "
+        f"the invocation that wrote this took {seconds / 60:.1f} min"
+        + ("" if trained is None or trained == len(records) else f" ({trained} of the runs trained in it)")
+        + ".",
         "",
         "## Setup",
         "",
         _sizes_text(ctx, records),
         "",
+        *(["## The paper's claims, measured here", "", *claims.markdown(found), "",
+           claims.RULE, ""] if found else []),
         "## Results",
         "",
         table(rows, seeds),
@@ -147,5 +126,9 @@ def write_summary(ctx, settings, records, command, seconds):
         md += [f"![{path.stem}]({path.name})", ""]
     md_path = ctx.out / "summary.md"
     md_path.write_text("\n".join(md))
-    return [md_path, csv_path] + list(figure_paths)
+    written = [md_path, csv_path]
+    if found:
+        claims.write_claims(ctx.out / "claims.json", found)
+        written.append(ctx.out / "claims.json")
+    return written + list(figure_paths)
 

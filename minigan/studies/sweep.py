@@ -10,7 +10,7 @@ import math
 from minigan.commands._common import CLIError
 from minigan.studies import figures
 from minigan.studies.runner import Setting, Study, train_gan
-from minigan.studies.summary import fmt, mean_std, separation
+from minigan.studies.stats import fmt, mean_std, separation
 
 METRICS = (
     ("fid_average", "FID, class average"),

@@ -14,9 +14,9 @@ import math
 import numpy as np
 
 from minigan.metrics import checkerboard_energy
-from minigan.studies import figures, pictures
+from minigan.studies import claims, figures, pictures
 from minigan.studies.runner import Setting, Sizes, Study, train_gan
-from minigan.studies.summary import fmt, mean_std
+from minigan.studies.stats import fmt, mean_std
 from minigan.train.presets import GENERATORS
 
 THRESHOLD_FACTOR = 1.25
@@ -102,6 +102,50 @@ class UpsamplingStudy(Study):
             + self.verdict(groups, reached),
         ]
         return rows, "\n".join(body), paths
+
+    claim_texts = (
+        ("upsample + conv leaves no checkerboard; transposed convolution does", "Fig. 7"),
+        ("transposed convolution needs ~5x more training to get there", "Fig. 6, 8"),
+    )
+
+    def claims(self, ctx, records):
+        runs = {s.name: rs for s, rs in figures.by_setting(records, self.settings(ctx))}
+        up, ct = runs.get("upsample", []), runs.get("convtranspose", [])
+        (board, fig_board), (speed, fig_speed) = self.claim_texts
+        command = f"minigan study {self.name}"
+        if not up or not ct:
+            return []
+        e_up = [r["final"]["checkerboard"] for r in up]
+        e_ct = [r["final"]["checkerboard"] for r in ct]
+        real = (ctx.measure.real or {}).get("checkerboard")
+        first = claims.Claim(
+            board,
+            fig_board,
+            f"checkerboard energy: upsample {claims.ms(e_up)}, transposed {claims.ms(e_ct)} "
+            f"(real data {fmt(real)})",
+            claims.clearly_lower(e_up, e_ct),
+            command,
+        )
+        up_ref, _ = mean_std([r["final"]["fid_average"] for r in up])
+        threshold = THRESHOLD_FACTOR * up_ref
+        s_up = [steps_to_reach(r, threshold) for r in up]
+        s_ct = [steps_to_reach(r, threshold) for r in ct]
+        n_ct = sum(math.isfinite(v) for v in s_ct)
+        measured = (
+            f"steps to FID ≤ {fmt(threshold)}: upsample {claims.ms(s_up)}, transposed {claims.ms(s_ct)}"
+            f" ({n_ct} of {len(s_ct)} seeds got there in {ctx.sizes.steps} steps)"
+        )
+        if n_ct == 0:
+            holds = f"{claims.YES}: the transposed arm never got there within the budget"
+        else:
+            m_up, _ = mean_std(s_up)
+            m_ct, _ = mean_std(s_ct)
+            ratio = fmt(m_ct / m_up) if m_up else "-"
+            # A seed that never got there is slower than any that did: count it at the budget.
+            s_ct_bounded = [v if math.isfinite(v) else float(ctx.sizes.steps) for v in s_ct]
+            word = claims.clearly_lower(s_up, s_ct_bounded)
+            holds = f"{word} ({ratio}x; paper ~5x)" if word != claims.NO else f"{claims.NO} ({ratio}x)"
+        return [first, claims.Claim(speed, fig_speed, measured, holds, command)]
 
     def verdict(self, groups, reached):
         finals = {s.name: mean_std([r["final"]["checkerboard"] for r in runs]) for s, runs in groups}
