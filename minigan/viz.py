@@ -10,6 +10,7 @@ import pathlib
 import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure, SubFigure
 
 from minigan.logs import read_eval_log, read_loss_log, smooth
@@ -87,10 +88,14 @@ def _draw_strip_2d(ax, seq, n_poses, title):
     frames = _strip_frames(seq, n_poses)
     poses = seq[frames][..., :2] - seq[frames, :1, :2] * np.array([1.0, 0.0])  # (P, 25, 2)
     step = np.ptp(poses[..., 0]) + 0.3
-    for i, pose in enumerate(poses):
-        for child, parent in BONES:
-            xs, ys = pose[[child, parent]].T
-            ax.plot(xs + i * step, ys, color=COLOURS[_side(int(child))], lw=1.5)
+    poses = poses + np.arange(len(poses))[:, None, None] * np.array([step, 0.0])  # side by side
+    bones = np.asarray(BONES)  # (24, 2) child, parent
+    segments = poses[:, bones].reshape(-1, 2, 2)  # (P * 24, 2 ends, xy)
+    colours = [COLOURS[_side(int(child))] for child in bones[:, 0]] * len(poses)
+    # One collection for all bones: a grid draws 10 strips every few epochs, and one Line2D per
+    # bone (1,440 artists) took most of its time.
+    ax.add_collection(LineCollection(segments, colors=colours, linewidths=1.5))
+    ax.autoscale_view()
     ax.set_aspect("equal")
     ax.set_axis_off()
     if title is not None:

@@ -134,3 +134,27 @@ def test_missing_and_foreign_files_are_clear_errors(tmp_path):
     np.savez(tmp_path / "other.npz", x=np.zeros(2))
     with pytest.raises(ValueError, match="no 'minigan-checkpoint/1' marker"):
         load_checkpoint(tmp_path / "other.npz")
+
+
+def test_a_checkpoint_saved_mid_run_leaves_measuring_to_its_readers(trainer, data, tmp_path):
+    # A step since the last measurement: the averaged generator's statistics are stale, and the
+    # checkpoint written after every epoch saves them as such instead of spending 16 forward passes.
+    ck = trainer.to_checkpoint(codec_info(data))
+    assert not ck.generator_avg_measured
+    save_checkpoint(tmp_path / "mid", ck)
+    loaded = load_checkpoint(tmp_path / "mid")
+    assert not loaded.generator_avg_measured
+    restored = GANTrainer.from_checkpoint(loaded)
+    bn = [m for m in restored.sampler().modules() if hasattr(m, "running_var")]
+    expected = [m for m in trainer.sampler().modules() if hasattr(m, "running_var")]
+    assert bn and all(np.array_equal(a.running_var, b.running_var) for a, b in zip(bn, expected))
+    # The last checkpoint of a run measures: what a reader gets without measuring.
+    final = trainer.to_checkpoint(codec_info(data), measure=True)
+    assert final.generator_avg_measured
+    for key, value in trainer.G_avg.state_dict().items():
+        np.testing.assert_array_equal(final.generator_avg[key], value)
+    # A file from before the flag existed always held measured statistics.
+    arrays = dict(np.load(save_checkpoint(tmp_path / "old", final)))
+    del arrays["G_avg_measured"]
+    np.savez(tmp_path / "old" / "checkpoint.npz", **arrays)
+    assert load_checkpoint(tmp_path / "old").generator_avg_measured

@@ -75,7 +75,10 @@ def test_export_then_import_gives_back_the_same_checkpoint(torch, data, tmp_path
     assert run_cli(["export", tmp_path / "run", "--to", "torch", tmp_path / "run.pt"]) == 0
     assert run_cli(["import", tmp_path / "run.pt", "--to", tmp_path / "back"]) == 0
     back = load_checkpoint(tmp_path / "back")
-    a, b = flat(load_checkpoint(tmp_path / "run")), flat(back)
+    # Saved mid-run, the averaged generator's statistics were stale: torch gets them measured (what
+    # sampling there needs), and they come back measured, the same as minigan measures them.
+    assert not ck.generator_avg_measured and back.generator_avg_measured
+    a, b = flat(t.to_checkpoint(codec_info(data), measure=True)), flat(back)
     assert a.keys() == b.keys() and len(a) > 20
     for k in a:
         assert np.asarray(a[k]).dtype == np.asarray(b[k]).dtype, k
@@ -118,7 +121,8 @@ def test_one_step_in_torch_equals_one_step_in_minigan_then_samples(torch, data, 
     run.step(torch.from_numpy(x), torch.from_numpy(y), torch.from_numpy(z))
 
     final = run.state()
-    ours, theirs = flat(t.to_checkpoint(codec_info(data))), flat(import_checkpoint(torch, final))
+    ours = flat(t.to_checkpoint(codec_info(data), measure=True))  # statistics measured, as torch's are
+    theirs = flat(import_checkpoint(torch, final))
     assert ours.keys() == theirs.keys()
     worst = max(float(np.max(np.abs(np.asarray(ours[k], np.float64) - np.asarray(theirs[k], np.float64))))
                 for k in ours)

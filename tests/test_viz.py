@@ -39,7 +39,9 @@ def test_pose_strips_and_images(tmp_path):
     # A 2D axes gets the front view.
     host = Figure()
     ax = host.add_subplot()
-    assert viz.plot_pose_strip(seq, n_poses=3, ax_or_fig=ax) is host and len(ax.lines) == 3 * len(BONES)
+    assert viz.plot_pose_strip(seq, n_poses=3, ax_or_fig=ax) is host
+    (bones,) = ax.collections  # every bone of every pose, one segment each, drawn in one collection
+    assert len(bones.get_segments()) == 3 * len(BONES)
 
     img = np.random.default_rng(0).uniform(-1, 1, size=(3, 64, 64))
     viz.plot_pseudo_image(img, path=tmp_path / "img.png")

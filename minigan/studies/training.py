@@ -90,5 +90,6 @@ def train_steps(config, dataset, run_dir, steps, evaluate, evaluations, keep_sna
                     path.parent.mkdir(exist_ok=True)
                     ckpt_io.save_checkpoint(path, trainer.to_checkpoint(data_info))
     if diverged is None:
-        ckpt_io.save_checkpoint(ckpt_io.checkpoint_path(run_dir), trainer.to_checkpoint(data_info))
+        final = trainer.to_checkpoint(data_info, measure=True)
+        ckpt_io.save_checkpoint(ckpt_io.checkpoint_path(run_dir), final)
     return curve, diverged, trainer.iteration

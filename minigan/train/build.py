@@ -6,6 +6,7 @@ from minigan.data.dataset import PseudoImageDataset
 from minigan.data.prepare import prepare_synthetic
 from minigan.models import ConvTransposeGenerator, Discriminator, Generator, LabelledGenerator
 from minigan.train import checkpoint as ckpt_io
+from minigan.train.average import standing_statistics
 from minigan.train.presets import TrainConfig
 from minigan.train.resume import check_same_data
 
@@ -55,6 +56,8 @@ def load_generator(run, averaged=True, for_rigid=False):
     except (KeyError, ValueError) as exc:  # a file edited by hand, or one of another model
         raise ValueError(f"{ckpt_io.checkpoint_path(run)}: its generator weights do not fit its own "
                          f"configuration: {exc.args[0] if exc.args else exc}") from None
+    if use_average and not ck.generator_avg_measured:  # saved mid-run: statistics older than the weights
+        standing_statistics(G, seed=TrainConfig.from_dict(ck.config).seed)
     G.codec = codec_from_info(ck.data)  # a `Codec`: scaler, joint order, class names
     if for_rigid and G.codec.bone_lengths is None:
         G.codec.bone_lengths = _training_bone_lengths(ck, ckpt_io.checkpoint_path(run))

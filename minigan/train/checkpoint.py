@@ -4,6 +4,8 @@ Keys are flat so that `np.savez` stores them without pickling:
 
     G/<name>, D/<name>          the two state dicts (torch's names)
     G_avg/<name>                the averaged generator's state dict, when the run averages (`ema`)
+    G_avg_measured              whether G_avg's BatchNorm statistics were measured for its weights
+                                (absent in older files, which always measured them)
     opt_g/<key>, opt_d/<key>    the two Adam states (moments, step, hyper-parameters)
     rng                         JSON of the run generator's `bit_generator.state`
     epoch, iteration            completed epochs and completed steps
@@ -42,6 +44,10 @@ class Checkpoint:
     epoch_order: np.ndarray = None  # None: the checkpoint is at an epoch boundary
     epoch_batch: int = 0
     generator_avg: dict = None  # None: the run does not average G
+    # False: generator_avg's BatchNorm statistics are older than its weights, and a reader measures
+    # them (`average.standing_statistics`, deterministic) before sampling. Measuring costs ~16
+    # forward passes, so the checkpoint written after every epoch skips it; the last one does not.
+    generator_avg_measured: bool = True
 
 
 def checkpoint_path(run):
@@ -56,6 +62,7 @@ def save_checkpoint(path, ckpt):
     states = [("G", ckpt.generator), ("D", ckpt.discriminator), ("opt_g", ckpt.opt_g), ("opt_d", ckpt.opt_d)]
     if ckpt.generator_avg is not None:
         states.append(("G_avg", ckpt.generator_avg))
+        arrays["G_avg_measured"] = np.array(bool(ckpt.generator_avg_measured))
     for prefix, state in states:
         for key, value in state.items():
             arrays[f"{prefix}/{key}"] = np.asarray(value)
@@ -107,4 +114,5 @@ def _from_arrays(arrays):
         config=json.loads(str(arrays["config"])), data=json.loads(str(arrays["data"])),
         epoch_order=arrays.get("epoch_order"), epoch_batch=int(arrays["epoch_batch"]),
         generator_avg=_unflatten(arrays, "G_avg") or None,
+        generator_avg_measured=bool(arrays["G_avg_measured"]) if "G_avg_measured" in arrays else True,
     )

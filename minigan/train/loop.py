@@ -94,7 +94,8 @@ def train(config, dataset, out, *, resume=False, evaluator=None, on_step=None, p
                 _end_of_epoch(trainer, codec, out, evaluator)
                 # The checkpoint is written last; none in the middle of a failing (pinned) stretch.
                 if not guard.pinned or trainer.epoch == config.epochs:
-                    ckpt_io.save_checkpoint(path, trainer.to_checkpoint(codec.to_info()))
+                    last = trainer.epoch == config.epochs  # the one sampled from: statistics measured
+                    ckpt_io.save_checkpoint(path, trainer.to_checkpoint(codec.to_info(), measure=last))
                     keep_snapshot(path, trainer.epoch, config.keep_every)  # a copy of what was just written
     finally:
         bar.close()
@@ -166,10 +167,14 @@ def _run_epoch(trainer, images, labels, n_batches, stop, log, bar, path, on_step
 def _end_of_epoch(trainer, codec, out, evaluator):
     """Sample grid, loss curves and evaluation; they come before the checkpoint, which is written last."""
     config, epoch = trainer.config, trainer.epoch
-    if config.sample_every and (epoch % config.sample_every == 0 or epoch == config.epochs):
+    last = epoch == config.epochs
+    grid = config.sample_every and (epoch % config.sample_every == 0 or last)
+    if grid:
         viz.save_sample_grid(trainer.sampler(), codec, out / "samples" / f"epoch_{epoch:03d}.png",
                              seed=config.seed, title=f"epoch {epoch}")
-    viz.plot_loss_curves(out / "losses.csv", out / "loss_curves.png")
+    if grid or last or not config.sample_every and epoch % 10 == 0:
+        # With the grids, not every epoch: a redraw costs ~0.3 s, ~5% of a demo's epoch.
+        viz.plot_loss_curves(out / "losses.csv", out / "loss_curves.png")
     if config.evaluate_every and epoch % config.evaluate_every == 0:
         logs.append_eval(out / "eval.jsonl", epoch, trainer.iteration, evaluator(trainer.sampler(), epoch))
         if evaluator is not no_evaluation:

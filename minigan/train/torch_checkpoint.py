@@ -23,7 +23,8 @@ import json
 import numpy as np
 
 from minigan.models.torch_twin import twins_of_config
-from minigan.train.build import build_models
+from minigan.train.average import standing_statistics
+from minigan.train.build import build_generator, build_models
 from minigan.train.checkpoint import Checkpoint
 from minigan.train.presets import TrainConfig
 
@@ -98,6 +99,17 @@ def _to_numpy(state, dtype):
     return out
 
 
+def measured_average(ck):
+    """The averaged generator's state dict of `ck` with BatchNorm statistics that fit its weights
+    (measured here when the checkpoint was saved mid-run without them)."""
+    if ck.generator_avg_measured:
+        return ck.generator_avg
+    config = TrainConfig.from_dict(ck.config)
+    G = build_generator(config, len(ck.data["actions"]))
+    G.load_state_dict(ck.generator_avg)
+    return standing_statistics(G, seed=config.seed).state_dict()
+
+
 def export_checkpoint(torch, ck):
     """A `Checkpoint` -> the dict `minigan export` saves (see the module docstring); tensors on the CPU."""
     config = TrainConfig.from_dict(ck.config)
@@ -110,7 +122,7 @@ def export_checkpoint(torch, ck):
     G_avg = None
     if ck.generator_avg is not None:
         tG_avg, _ = twins_of_config(torch, config, num_classes)
-        tG_avg.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in ck.generator_avg.items()})
+        tG_avg.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in measured_average(ck).items()})
         G_avg = tG_avg.state_dict()
     order = ck.epoch_order
     return {

@@ -146,14 +146,20 @@ class GANTrainer:
         self.G_avg.codec = self.G.codec
         return self.G_avg
 
-    def to_checkpoint(self, data_info):
+    def to_checkpoint(self, data_info, measure=False):
+        """The run as a `Checkpoint`. The averaged generator's BatchNorm statistics are measured first
+        only with `measure` (or when they already are): otherwise they are saved as stale, and whoever
+        samples from the checkpoint measures them, with the same result."""
+        if measure:
+            self.sampler()
         return ckpt_io.Checkpoint(
             generator=self.G.state_dict(), discriminator=self.D.state_dict(),
             opt_g=self.opt_g.state_dict(), opt_d=self.opt_d.state_dict(),
             rng_state=self.rng.bit_generator.state, epoch=self.epoch, iteration=self.iteration,
             config=self.config.to_dict(), data=data_info, epoch_order=self.epoch_order,
             epoch_batch=self.epoch_batch,
-            generator_avg=None if self.G_avg is None else self.sampler().state_dict(),
+            generator_avg=None if self.G_avg is None else self.G_avg.state_dict(),
+            generator_avg_measured=not self._avg_statistics_stale,
         )
 
     def load_checkpoint(self, ck):
@@ -164,7 +170,7 @@ class GANTrainer:
         self.G.load_state_dict(ck.generator)
         if self.G_avg is not None:
             self.G_avg.load_state_dict(ck.generator_avg)
-            self._avg_statistics_stale = False  # saved with the statistics of its weights
+            self._avg_statistics_stale = not ck.generator_avg_measured
         self.D.load_state_dict(ck.discriminator)
         self.opt_g.load_state_dict(ck.opt_g)
         self.opt_d.load_state_dict(ck.opt_d)
