@@ -213,6 +213,7 @@ def augment_time(images, rng, max_shift=4.0, max_scale=0.1):
 def evaluate_accuracy(classifier, dataset):
     """Accuracy and per-class accuracy of `classifier` on all of `dataset`'s images."""
     images = classifier.adapt(dataset.images, dataset.scaler)
+    classifier = classifier.for_dataset(dataset)  # predictions among the dataset's classes
     return accuracy(classifier.predict(images), dataset.labels, dataset.num_classes)
 
 

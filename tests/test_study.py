@@ -12,11 +12,14 @@ import re
 import numpy as np
 import pytest
 
+from minigan.classifier import Classifier, shipped_classifier_path
 from minigan.cli import main
+from minigan.data.dataset import PseudoImageDataset
 from minigan.data.prepare import prepare_synthetic
 from minigan.studies import STUDIES
 from minigan.studies.augment import few_shot
 from minigan.studies.latent import coordinate_effects, facing_angle
+from minigan.studies.measure import Measure
 from minigan.studies.order import reorder_dataset
 from minigan.studies.stats import mean_std
 from minigan.studies.training import evaluation_steps
@@ -202,3 +205,14 @@ def test_reorder_and_few_shot(data):
     assert np.all(np.bincount(few.labels[few.is_train]) == 3)
     assert int((~few.is_train).sum()) == int((~ds.is_train).sum())  # the whole test split is kept
     assert len(few.names) == len(few)  # the sample names follow the samples they name
+
+
+def test_measure_recognises_real_data_among_the_datasets_own_classes(data):
+    # The shipped classifier knows more actions than the study's data: its predictions must be
+    # restricted to the data's classes, in the data's order, or accuracy compares two index spaces
+    # (it once read 0.0-0.03 on generated samples and on real ones alike).
+    ds = PseudoImageDataset.load(data)
+    classifier = Classifier.load(shipped_classifier_path())
+    assert len(classifier.meta["actions"]) > ds.num_classes
+    real = Measure(ds, classifier, n_per_class=2).real
+    assert real["accuracy"] >= 0.9, real["accuracy"]

@@ -24,7 +24,9 @@ class Measure:
     `generator(G, codec)` or `images(images, labels, codec)` for the generated side."""
 
     def __init__(self, reference, classifier, n_per_class, reencode=False, seed=0):
-        classifier.check_dataset(reference)
+        # Restricted to the reference's actions, in its class order: `predict` then returns the
+        # reference's class indices (the shipped classifier knows 21 actions, a dataset may have 10).
+        classifier = classifier.for_dataset(reference)
         self.reference, self.classifier = reference, classifier
         self.n_per_class, self.reencode, self.seed = int(n_per_class), bool(reencode), int(seed)
         self.classes = np.arange(reference.num_classes)
