@@ -102,8 +102,10 @@ class SnapshotsStudy(Study):
         for r in records:
             points = [p for p in r["curve"][1:] if np.isfinite([p["fid_average"], p["accuracy"]]).all()]
             if len(points) >= 3:
-                rho = spearmanr([p["fid_average"] for p in points], [p["accuracy"] for p in points])[0]
-                rhos.append(float(rho) if np.isfinite(rho) else 0.0)
+                fids, accs = [p["fid_average"] for p in points], [p["accuracy"] for p in points]
+                # A constant side (accuracy stuck at one value) ranks nothing: no agreement, 0.
+                flat = np.ptp(fids) == 0 or np.ptp(accs) == 0
+                rhos.append(0.0 if flat else float(spearmanr(fids, accs)[0]))
         if not rhos:
             return []
         measured = (
