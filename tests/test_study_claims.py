@@ -42,19 +42,23 @@ def fid_curve(*points):
 
 def test_upsampling_claims_follow_the_measurements():
     study = STUDIES["upsampling"]
-    up = [record("upsample", {"checkerboard": e, "fid_average": 100.0},
-                 fid_curve((0, 900), (20, 110), (40, 100)))
+    up = [record("upsample", {"checkerboard": e, "fid_average": 100.0, "bone_std_cm": 2.0 + e,
+                              "mean_mps": 0.3 + e}, fid_curve((0, 900), (20, 110), (40, 100)))
           for e in (1e-4, 2e-4, 1.5e-4)]
-    ct = [record("convtranspose", {"checkerboard": e, "fid_average": 300.0},
-                 fid_curve((0, 900), (40, 400), (100, 120)))
+    ct = [record("convtranspose", {"checkerboard": e, "fid_average": 300.0, "bone_std_cm": 3.0 + e,
+                                   "mean_mps": 0.3 + e}, fid_curve((0, 900), (40, 400), (100, 120)))
           for e in (0.3, 0.35, 0.4)]
-    board, speed = study.claims(ctx_stub(real={"checkerboard": 1e-4}), up + ct)
+    real = {"checkerboard": 1e-4, "mean_mps": 0.3, "bone_std_cm": 0.9}
+    board, speed, skeleton = study.claims(ctx_stub(real=real), up + ct)
+    # Bones vary more, joints move further from the data's speed (0.65-0.7 against 0.3): both hold.
+    assert skeleton.holds == "yes (bone lengths and joint speeds agree)", skeleton.holds
     assert board.holds == claims.YES and "transposed 0.35 ± 0.05" in board.measured
     # Threshold 125: the upsample arm gets there at step 20, the transposed arm at 100 (5x).
     assert speed.holds == "yes (5x; paper ~5x)" and "3 of 3 seeds" in speed.measured
     # The same energies swapped: the claim fails.
     swapped = [dict(r, setting="convtranspose") for r in up] + [dict(r, setting="upsample") for r in ct]
-    assert study.claims(ctx_stub(), swapped)[0].holds == claims.NO
+    board, _, skeleton = study.claims(ctx_stub(real=real), swapped)
+    assert board.holds == claims.NO and skeleton.holds == "no (bone lengths and joint speeds agree)"
 
 
 def test_sweep_claims_name_the_winner():

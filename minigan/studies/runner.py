@@ -31,7 +31,7 @@ from minigan.commands._common import CLIError
 from minigan.data.dataset import PseudoImageDataset
 from minigan.data.prepare import prepare_synthetic
 from minigan.studies.measure import Measure
-from minigan.studies.summary import write_summary
+from minigan.studies.summary import threads_text, write_summary
 from minigan.studies.training import train_steps
 from minigan.train import get_preset
 
@@ -273,6 +273,7 @@ def train_gan(
         "steps_per_epoch": n_batches,
         "diverged": diverged,
         "seconds": time.perf_counter() - t0,
+        "threads": threads_text(),  # the seconds depend on it
         "curve": curve,
         "final": final,
     }

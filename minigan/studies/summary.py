@@ -75,11 +75,16 @@ def _sizes_text(ctx, records):
     )
 
 
-def _threads_text():
+def threads_text():
     """How many cores the BLAS may use: timings depend on it, and two studies may share a machine."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     threads = os.environ.get("OMP_NUM_THREADS") or os.environ.get("OPENBLAS_NUM_THREADS")
     return f"{threads} thread(s) of {cores} cores" if threads else f"{cores} cores"
+
+
+def _recorded_threads(records):
+    """The thread settings the runs recorded (this process's for runs from before they did)."""
+    return " / ".join(sorted({r.get("threads") or threads_text() for r in records}))
 
 
 def write_summary(ctx, settings, records, command, seconds, trained=None):
@@ -104,7 +109,8 @@ def write_summary(ctx, settings, records, command, seconds, trained=None):
         "```",
         "",
         f"Training and evaluation of all {len(records)} runs: {compute / 60:.1f} min of wall time "
-        f"(on {platform.machine()}, {_threads_text()}, {time.strftime('%Y-%m-%d', time.gmtime())}); "
+        f"(on {platform.machine()}, {_recorded_threads(records)}, "
+        f"{time.strftime('%Y-%m-%d', time.gmtime())}); "
         f"the invocation that wrote this took {seconds / 60:.1f} min"
         + ("" if trained is None or trained == len(records) else f" ({trained} of the runs trained in it)")
         + ".",

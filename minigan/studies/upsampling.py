@@ -16,7 +16,7 @@ import numpy as np
 from minigan.metrics import checkerboard_energy
 from minigan.studies import claims, figures, pictures
 from minigan.studies.runner import Setting, Sizes, Study, train_gan
-from minigan.studies.stats import fmt, mean_std
+from minigan.studies.stats import fmt, mean_std, separation
 from minigan.train.presets import GENERATORS
 
 THRESHOLD_FACTOR = 1.25
@@ -106,12 +106,13 @@ class UpsamplingStudy(Study):
     claim_texts = (
         ("upsample + conv leaves no checkerboard; transposed convolution does", "Fig. 7"),
         ("transposed convolution needs ~5x more training to get there", "Fig. 6, 8"),
+        ("the checkerboards become deformed, jerky skeletons", "Fig. 8"),
     )
 
     def claims(self, ctx, records):
         runs = {s.name: rs for s, rs in figures.by_setting(records, self.settings(ctx))}
         up, ct = runs.get("upsample", []), runs.get("convtranspose", [])
-        (board, fig_board), (speed, fig_speed) = self.claim_texts
+        (board, fig_board), (speed, fig_speed) = self.claim_texts[:2]
         command = f"minigan study {self.name}"
         if not up or not ct:
             return []
@@ -132,7 +133,8 @@ class UpsamplingStudy(Study):
         s_ct = [steps_to_reach(r, threshold) for r in ct]
         n_ct = sum(math.isfinite(v) for v in s_ct)
         measured = (
-            f"steps to FID ≤ {fmt(threshold)}: upsample {claims.ms(s_up)}, transposed {claims.ms(s_ct)}"
+            f"steps to FID ≤ {fmt(threshold)}: upsample {claims.ms(s_up, '.0f')}, transposed "
+            f"{claims.ms(s_ct, '.0f')}"
             f" ({n_ct} of {len(s_ct)} seeds got there in {ctx.sizes.steps} steps)"
         )
         if n_ct == 0:
@@ -145,7 +147,28 @@ class UpsamplingStudy(Study):
             s_ct_bounded = [v if math.isfinite(v) else float(ctx.sizes.steps) for v in s_ct]
             word = claims.clearly_lower(s_up, s_ct_bounded)
             holds = f"{word} ({ratio}x; paper ~5x)" if word != claims.NO else f"{claims.NO} ({ratio}x)"
-        return [first, claims.Claim(speed, fig_speed, measured, holds, command)]
+        second = claims.Claim(speed, fig_speed, measured, holds, command)
+        return [first, second, self._skeleton_claim(up, ct, real_motion=ctx.measure.real or {})]
+
+    def _skeleton_claim(self, up, ct, real_motion):
+        """Deformed: bone lengths that vary more over time. Jerky: joint speeds further from the data's."""
+        text, figure = self.claim_texts[2]
+        bones = {arm: [r["final"]["bone_std_cm"] for r in runs] for arm, runs in (("up", up), ("ct", ct))}
+        speed = {arm: [r["final"]["mean_mps"] for r in runs] for arm, runs in (("up", up), ("ct", ct))}
+        real_speed = real_motion.get("mean_mps", float("nan"))
+        off = {arm: [abs(v - real_speed) for v in values] for arm, values in speed.items()}
+        deformed = claims.clearly_lower(bones["up"], bones["ct"])
+        jerky = claims.clearly_lower(off["up"], off["ct"])
+        measured = (
+            f"bone length std: upsample {claims.ms(bones['up'])} cm, transposed {claims.ms(bones['ct'])} cm "
+            f"(real {fmt(real_motion.get('bone_std_cm'))}); mean joint speed: upsample "
+            f"{claims.ms(speed['up'])}, transposed {claims.ms(speed['ct'])} m/s (real {fmt(real_speed)})"
+        )
+        if deformed == jerky:
+            holds = f"{deformed} (bone lengths and joint speeds agree)"
+        else:
+            holds = f"{claims.PARTLY}: deformed {deformed}, jerky {jerky}"
+        return claims.Claim(text, figure, measured, holds, f"minigan study {self.name}")
 
     def verdict(self, groups, reached):
         finals = {s.name: mean_std([r["final"]["checkerboard"] for r in runs]) for s, runs in groups}
@@ -158,13 +181,21 @@ class UpsamplingStudy(Study):
                 ratio = np.nanmean(ct) / up if up else float("nan")
                 text.append(
                     f"The transposed-conv arm reached it in {n_ct} of {len(ct)} seeds, after "
-                    f"{fmt(np.nanmean(ct))} steps on average against {fmt(up)} ({fmt(ratio)}x; paper ~5x)."
+                    f"{fmt(np.nanmean(ct), '.0f')} steps on average against {fmt(up, '.0f')} ({fmt(ratio)}x; "
+                    "paper ~5x)."
                 )
             else:
                 text.append(
                     f"The transposed-conv arm never reached it in {len(ct)} seeds "
-                    f"(the upsample arm: after {fmt(up)} steps on average)."
+                    f"(the upsample arm: after {fmt(up, '.0f')} steps on average)."
                 )
+            fu, fc = (mean_std([r["final"]["fid_average"] for r in runs]) for s, runs in groups
+                      if s.name in ("upsample", "convtranspose"))
+            text.append(
+                f"Final class-average FID: upsample {fmt(fu[0])} ± {fmt(fu[1])}, transposed conv "
+                f"{fmt(fc[0])} ± {fmt(fc[1])} ({separation(fu[0], fu[1], fc[0], fc[1], len(ct))}); "
+                "the checkerboard energy, bone lengths and joint speeds are in the claims above."
+            )
             cu, cc = finals["upsample"], finals["convtranspose"]
             text.append(
                 f"Final checkerboard energy: upsample {fmt(cu[0])} ± {fmt(cu[1])}, transposed conv "
