@@ -81,13 +81,15 @@ def bone_penalty(torch, codec_info, weight, dtype):
     return penalty
 
 
-def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcontext, penalty=None):
+def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcontext, penalty=None,
+               y_wrong=None, mismatch=0.0):
     """One D update then one G update, as `minigan.train.loop.train_step`. Shapes: x (N, 3, 64, 64),
     y (N,) int64, z (N, dim_z). Returns the losses and mean D outputs as 0-d tensors (no device sync).
 
     `d_no_sync`: D's `no_sync` under DistributedDataParallel. The G step's backward through D fills
     D's gradients too; nobody uses them (the next D step zeroes them), so they are not all-reduced.
     `penalty`: a function of the fakes added to G's loss (`bone_penalty`), or None.
+    `y_wrong`: labels unlike y (N,), or None; D also learns to call x with them fake, weight `mismatch`.
     """
     bce = torch.nn.functional.binary_cross_entropy
     ones = torch.ones(len(y), dtype=x.dtype, device=x.device)  # (N,)
@@ -98,6 +100,11 @@ def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcont
     p_real = D(x, y)  # (N,)
     loss_real = bce(p_real, ones)
     loss_real.backward()
+    loss_d = loss_real
+    if y_wrong is not None:  # the matching-aware term, after the real batch as in minigan
+        loss_wrong = mismatch * bce(D(x, y_wrong), zeros)
+        loss_wrong.backward()
+        loss_d = loss_d + loss_wrong
     fake = G(z, y)  # (N, 3, 64, 64); its graph is kept for the G step
     p_fake = D(fake.detach(), y)  # (N,)
     loss_fake = bce(p_fake, zeros)
@@ -110,7 +117,7 @@ def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcont
         loss_g = bce(D(fake, y), ones)
         (loss_g if penalty is None else loss_g + penalty(fake)).backward()
     opt_g.step()
-    return {"loss_d": (loss_real + loss_fake).detach(), "loss_g": loss_g.detach(),
+    return {"loss_d": (loss_d + loss_fake).detach(), "loss_g": loss_g.detach(),
             "d_real": p_real.detach().mean(), "d_fake": p_fake.detach().mean()}
 
 
@@ -185,9 +192,13 @@ class TorchRun:
             self.D_step = torch.nn.parallel.DistributedDataParallel(self.D, device_ids=ids)
             self.d_no_sync = self.D_step.no_sync
 
-    def step(self, x, y, z):
+    def step(self, x, y, z, y_wrong=None):
+        """One step; `y_wrong` (labels unlike y) is needed when the run has `d_mismatch`."""
+        if bool(self.config.d_mismatch) != (y_wrong is not None):
+            raise ValueError(f"TorchRun.step: d_mismatch is {self.config.d_mismatch}: pass y_wrong "
+                             "exactly when it is on")
         stats = train_step(self.torch, self.G_step, self.D_step, self.opt_g, self.opt_d, x, y, z,
-                           self.d_no_sync, self.penalty)
+                           self.d_no_sync, self.penalty, y_wrong, self.config.d_mismatch)
         if self.G_avg is not None:
             update_average(self.torch, self.G_avg, self.G, self.config.ema)
         return stats
@@ -288,7 +299,11 @@ def train(torch, run, dataset, rank=0, world=1, max_steps=None, out=None, log=pr
             y = labels[idx].to(run.device, non_blocking=True)  # (local,)
             z = torch.randn(local, config.dim_z, generator=z_gen, dtype=images.dtype)  # (local, dim_z)
             z = z.to(run.device)
-            stats = run.step(x, y, z)
+            y_wrong = None
+            if config.d_mismatch:  # another class for every sample, drawn after z as minigan does
+                shift = torch.randint(1, run.num_classes, (local,), generator=z_gen).to(run.device)
+                y_wrong = (y + shift) % run.num_classes  # (local,)
+            stats = run.step(x, y, z, y_wrong)
             run.iteration += 1
             run.epoch_batch += 1
             steps += 1

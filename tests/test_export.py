@@ -18,12 +18,13 @@ from minigan.train.torch_checkpoint import export_checkpoint, import_checkpoint
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 # Three configurations: the tiny preset's options (projection D, averaged G, bilinear upsampling),
-# every other option (the label in G's blocks, D's minibatch std, the bone penalty) and the
+# every other option (the label in G's blocks, D's minibatch std, the bone penalty, the
+# mismatched labels for D) and the
 # paper's plain model with the conv-transpose generator of section 4.3.
 CONFIGS = {
     "tiny": dict(name="tiny", dim_z=8, width=16, d_width=4, batch_size=6, seed=5),
     "options": dict(name="tiny", dim_z=8, width=16, d_width=4, batch_size=6, seed=4, g_labels=True, d_mbstd=3,
-                    bone_weight=0.2),
+                    bone_weight=0.2, d_mismatch=0.5),
     "convtranspose": dict(name="paper", dim_z=7, width=16, d_width=4, batch_size=6, seed=3,
                           generator="convtranspose", lr=1e-3),
 }
@@ -117,8 +118,11 @@ def test_one_step_in_torch_equals_one_step_in_minigan_then_samples(torch, data, 
     draw = np.random.default_rng()
     draw.bit_generator.state = t.rng.bit_generator.state
     z = draw.standard_normal((6, t.config.dim_z))  # the z that `t.step` draws next
+    y_wrong = None
+    if t.config.d_mismatch:  # then the other labels, drawn after z
+        y_wrong = torch.from_numpy((y + draw.integers(1, t.num_classes, size=6)) % t.num_classes)
     t.step(x, y)
-    run.step(torch.from_numpy(x), torch.from_numpy(y), torch.from_numpy(z))
+    run.step(torch.from_numpy(x), torch.from_numpy(y), torch.from_numpy(z), y_wrong)
 
     final = run.state()
     ours = flat(t.to_checkpoint(codec_info(data), measure=True))  # statistics measured, as torch's are

@@ -52,6 +52,9 @@ def add_training_options(parser):
                         "(not in the paper; 0: off)")
     g.add_argument("--bone-weight", type=float, metavar="W",
                    help="add W x the bone-stretch penalty (cm^2) to G's loss (not in the paper; 0: off)")
+    g.add_argument("--d-mismatch", type=float, metavar="W",
+                   help="D also learns to call real images with wrong labels fake, weight W "
+                        "(a matching-aware D; not in the paper; 0: off)")
     g.add_argument("--n-per-class", type=int, help="synthetic samples per action when no --data is given")
     g.add_argument("--evaluate-every", type=int, help="run the evaluation every N epochs (0: never)")
     parser.add_argument("--classifier", metavar="PATH.npz",
@@ -73,7 +76,8 @@ def config_from_args(args, preset):
         width=args.width, d_width=args.d_width, dim_z=args.dim_z, generator=args.generator,
         upsample=args.upsample, n_per_class=args.n_per_class, evaluate_every=args.evaluate_every,
         sample_every=args.sample_every, d_projection=args.d_projection, ema=args.ema, g_labels=args.g_labels,
-        d_mbstd=args.d_mbstd, bone_weight=args.bone_weight, keep_every=args.keep_every,
+        d_mbstd=args.d_mbstd, bone_weight=args.bone_weight, d_mismatch=args.d_mismatch,
+        keep_every=args.keep_every,
     )
 
 
@@ -117,7 +121,8 @@ def run_training(config, out, resume=False, progress=True, classifier=None, eval
 # Options that, given with --resume, are applied and recorded; any other must agree with the run.
 RESUME_CHANGES = ("epochs", "sample_every", "evaluate_every", "keep_every")
 OPTIONS = ("batch_size", "lr", "beta1", "seed", "width", "d_width", "dim_z", "generator", "upsample",
-           "n_per_class", "d_projection", "ema", "g_labels", "d_mbstd", "bone_weight", "epochs",
+           "n_per_class", "d_projection", "ema", "g_labels", "d_mbstd", "bone_weight", "d_mismatch",
+           "epochs",
            "sample_every", "evaluate_every", "keep_every")
 
 

@@ -44,6 +44,7 @@ class TrainConfig:
     g_labels: bool = False  # the label planes in every generator block (the paper's further work); off
     d_mbstd: int = 0  # group size of D's minibatch-standard-deviation channel; 0: off
     bone_weight: float = 0.0  # weight of the bone-stretch penalty in G's loss (`bone_penalty.py`); 0: off
+    d_mismatch: float = 0.0  # weight of D's real-images-with-wrong-labels term (`trainer.py`); 0: off
     keep_every: int = 0  # epochs between kept snapshot checkpoints (`snapshots.py`); 0: keep none
 
     def __post_init__(self):
@@ -76,6 +77,8 @@ class TrainConfig:
                              f"got {self.d_mbstd}")
         if not self.bone_weight >= 0:
             raise ValueError(f"TrainConfig: bone_weight must be 0 (off) or positive, got {self.bone_weight}")
+        if not self.d_mismatch >= 0:
+            raise ValueError(f"TrainConfig: d_mismatch must be 0 (off) or positive, got {self.d_mismatch}")
         if self.keep_every < 0:
             raise ValueError(f"TrainConfig: keep_every must be 0 (off) or positive, got {self.keep_every}")
         if self.evaluate_every < 0:

@@ -53,10 +53,14 @@ def reuse_large_buffers():
     return bool(mallopt(_M_MMAP_THRESHOLD, 1 << 30) and mallopt(_M_TRIM_THRESHOLD, 1 << 31))
 
 
-def train_step(G, D, opt_g, opt_d, criterion, x, y, z, penalty=None, penalty_weight=0.0):
+def train_step(G, D, opt_g, opt_d, criterion, x, y, z, penalty=None, penalty_weight=0.0, y_wrong=None,
+               mismatch_weight=0.0):
     """One D update then one G update. Shapes: x (N, 3, 64, 64), y (N,) int, z (N, dim_z).
 
     `penalty` (images -> (value, dimages)), optional: added to G's loss with `penalty_weight`.
+    `y_wrong` (N,) int, optional: labels unlike `y`; D then also learns to call the real images
+    with these labels fake, with weight `mismatch_weight` (a matching-aware discriminator, Reed et
+    al., "Generative Adversarial Text to Image Synthesis", ICML 2016). Not in the paper.
 
     Returns {"loss_d", "loss_g", "d_real", "d_fake"} as floats (d_*: mean D output before D's update).
     Raises FloatingPointError as soon as an output or a loss is NaN or infinite.
@@ -70,13 +74,21 @@ def train_step(G, D, opt_g, opt_d, criterion, x, y, z, penalty=None, penalty_wei
     _check_finite("D(x)", p_real)
     loss_real = criterion(p_real, ones)
     D.backward(criterion.backward(1.0), input_grad=False)  # D's step needs no gradient of its input
+    loss_wrong = 0.0
+    if y_wrong is not None:
+        # A realistic motion under another class's label is fake too: without this D may accept
+        # any realistic motion for a class (a still body for "kicking"), and G may produce one.
+        p_wrong = D(x, y_wrong)  # (N,)
+        _check_finite("D(x) with wrong labels", p_wrong)
+        loss_wrong = mismatch_weight * float(criterion(p_wrong, zeros))
+        D.backward(criterion.backward(mismatch_weight), input_grad=False)
     fake = G(z, y)  # (N, 3, 64, 64); G's cache is kept for its own backward below
     _check_finite("G(z)", fake)
     p_fake = D(fake, y)  # (N,)
     _check_finite("D(G(z))", p_fake)
     loss_fake = criterion(p_fake, zeros)
     D.backward(criterion.backward(1.0), input_grad=False)  # D's step ignores G: no input gradient
-    loss_d = float(loss_real) + float(loss_fake)
+    loss_d = float(loss_real) + float(loss_fake) + loss_wrong
     _check_finite("Loss_D", loss_d)
     opt_d.step()
 
@@ -128,8 +140,13 @@ class GANTrainer:
                                      "trainer.G.codec = Codec.of(dataset) (train() does)")
                 self._bone_penalty = BonePenalty(self.G.codec, np.dtype(self.config.dtype))
             penalty = self._bone_penalty
+        y_wrong = None
+        if self.config.d_mismatch:
+            # Drawn after z, only when the option is on: runs without it keep their random stream.
+            shift = self.rng.integers(1, self.num_classes, size=len(y))  # (N,) never 0: always another class
+            y_wrong = (np.asarray(y) + shift) % self.num_classes  # (N,)
         stats = train_step(self.G, self.D, self.opt_g, self.opt_d, self.criterion, x, y, z, penalty,
-                           self.config.bone_weight)
+                           self.config.bone_weight, y_wrong, self.config.d_mismatch)
         if self.G_avg is not None:
             update_average(self.G_avg, self.G, self.config.ema)
             self._avg_statistics_stale = True
