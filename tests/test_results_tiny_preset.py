@@ -17,15 +17,17 @@ def _script():
 def test_readme_is_current():
     module = _script()
     t = module.tables()
-    expected = (HERE / "intro.md").read_text().format(final=t["final"], screening=t["screening"])
+    expected = (HERE / "intro.md").read_text().format(**t)
     assert (HERE / "README.md").read_text() == expected, "run: python results/tiny_preset/summarize.py"
 
 
 def test_every_listed_setting_has_runs_and_every_run_a_setting():
-    for group in ("final", "screening"):
-        settings = json.loads((HERE / f"{group}.json").read_text())
-        stems = {p.stem.rsplit("_s", 1)[0] for p in (HERE / "evaluations" / group).glob("*.json")}
-        assert stems == set(settings), group
+    groups = _script().GROUPS
+    listed = [set(json.loads((HERE / f"{g}.json").read_text())) for g in groups]
+    stems = {p.stem.rsplit("_s", 1)[0] for p in (HERE / "evaluations").glob("*/*.json")}
+    assert stems == set().union(*listed)
+    for name in stems:  # a setting's runs sit in one folder only
+        assert len({p.parent.name for p in (HERE / "evaluations").glob(f"*/{name}_s*.json")}) == 1, name
 
 
 def test_the_main_readme_shows_the_same_table():

@@ -2,9 +2,9 @@
 
     python results/tiny_preset/summarize.py            # rewrites README.md beside this file
 
-Each `evaluations/GROUP/SETTING_sSEED.json` is the `evaluation.json` that
+Each `evaluations/FOLDER/SETTING_sSEED.json` is the `evaluation.json` that
 `minigan evaluate --checkpoint RUN` wrote for `minigan demo --seed SEED OPTIONS --out RUN`
-(OPTIONS: `GROUP.json`, one entry per SETTING).
+(OPTIONS: the SETTING's entry in a `GROUP.json`; setting names are unique over all groups).
 """
 import json
 import pathlib
@@ -54,20 +54,21 @@ def table(settings, runs):
     return "\n".join(lines)
 
 
+GROUPS = ("final", "mismatch", "screening")
+
+
 def tables():
-    out = {}
-    for group in ("final", "screening"):
-        settings = json.loads((HERE / f"{group}.json").read_text())
-        runs = {}
-        for path in (HERE / "evaluations" / group).glob("*.json"):
-            runs.setdefault(path.stem.rsplit("_s", 1)[0], []).append(path)
-        out[group] = table(settings, runs)
-    return out
+    """{group: its markdown table}. A group's SETTINGs may be measured in another group's folder
+    (the preset's runs, say, compared with an option's), so every folder is searched."""
+    runs = {}
+    for path in (HERE / "evaluations").glob("*/*.json"):
+        runs.setdefault(path.stem.rsplit("_s", 1)[0], []).append(path)
+    return {group: table(json.loads((HERE / f"{group}.json").read_text()), runs) for group in GROUPS}
 
 
 def main():
     t = tables()
-    text = (HERE / "intro.md").read_text().format(final=t["final"], screening=t["screening"])
+    text = (HERE / "intro.md").read_text().format(**t)
     (HERE / "README.md").write_text(text)
     print(f"wrote {HERE / 'README.md'}")
 
