@@ -199,4 +199,5 @@ class AugmentStudy(Study):
         text, figure = self.claim_texts[0]
         return [claims.Claim(text, figure, measured, holds, f"minigan study {self.name}")]
 
+
 STUDY = AugmentStudy()

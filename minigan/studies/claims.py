@@ -51,6 +51,16 @@ def clearly_lower(a, b):
     return YES if mb - ma > sa + sb and not one_seed else UNRESOLVED
 
 
+def in_seeds(count, total, rule):
+    """The verdict of a claim judged seed by seed: YES if it holds in every seed, PARTLY in some,
+    NO in none; `rule` (the per-seed test, in words) follows the count."""
+    if count == total:
+        return f"{YES}: in every seed {rule}"
+    if count:
+        return f"{PARTLY}: in {count} of {total} seeds {rule}"
+    return f"{NO}: in no seed {rule}"
+
+
 def _n_finite(values):
     return sum(v is not None and math.isfinite(v) for v in values)
 

@@ -213,12 +213,7 @@ class LatentStudy(Study):
             f"{claims.ms(second)} deg; its absolute correlation with the value {claims.ms(corr, '.2f')}"
         )
         rule = f"(>= {STEER_FACTOR:g}x the next, absolute correlation >= {STEER_CORR:g})"
-        if steers == len(records):
-            holds = f"{claims.YES}: in every seed {rule}"
-        elif steers:
-            holds = f"{claims.PARTLY}: in {steers} of {len(records)} seeds {rule}"
-        else:
-            holds = f"{claims.NO}: in no seed {rule}"
+        holds = claims.in_seeds(steers, len(records), rule)
         text, figure = self.claim_texts[0]
         return [claims.Claim(text, figure, measured, holds, f"minigan study {self.name}")]
 

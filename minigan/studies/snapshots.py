@@ -114,14 +114,10 @@ class SnapshotsStudy(Study):
         )
         agree = sum(v <= -AGREE_RHO for v in rhos)
         rule = f"(rho <= -{AGREE_RHO:g})"
-        if agree == len(rhos):
-            holds = f"{claims.YES}: in every seed {rule}"
-        elif agree:
-            holds = f"{claims.PARTLY}: in {agree} of {len(rhos)} seeds {rule}"
-        else:
-            holds = f"{claims.NO}: in no seed {rule}"
+        holds = claims.in_seeds(agree, len(rhos), rule)
         text, figure = self.claim_texts[0]
         return [claims.Claim(text, figure, measured, holds, f"minigan study {self.name}")]
+
 
 STUDY = SnapshotsStudy()
 
