@@ -107,6 +107,18 @@ def test_finished_runs_are_skipped_and_other_configurations_refused(capsys, tmp_
     assert study(capsys, "lr", out, data, *small)[0] == 0
     code, text, _ = study(capsys, "lr", out, data, *small)
     assert code == 0 and text.count("done, skipped") == 1 and "training in" not in text
+    # a folder made before an option existed records no value for it: read as the option's default
+    record = json.loads((out / "study.json").read_text())
+    original = json.dumps(record)
+    del record["base"]["d_mismatch"]
+    (out / "study.json").write_text(json.dumps(record))
+    code, text, _ = study(capsys, "lr", out, data, *small)
+    assert code == 0 and text.count("done, skipped") == 1 and "training in" not in text
+    record["base"]["d_mismatch"] = 1.0  # but a recorded value other than the default is another base
+    (out / "study.json").write_text(json.dumps(record))
+    code, _, err = study(capsys, "lr", out, data, *small)
+    assert code == 2 and "(differs in base)" in err
+    (out / "study.json").write_text(original)
     code, _, err = study(capsys, "lr", out, data, "--settings", "2e-4", "--steps", "5", "--evaluations", "1")
     assert (
         code == 2 and "another configuration" in err and "sizes" in err and len(err.strip().splitlines()) == 1

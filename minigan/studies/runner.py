@@ -33,7 +33,7 @@ from minigan.data.prepare import prepare_synthetic
 from minigan.studies.measure import Measure
 from minigan.studies.summary import threads_text, write_summary
 from minigan.studies.training import train_steps
-from minigan.train import get_preset
+from minigan.train import TrainConfig, get_preset
 
 # Measured on the 2-core build machine while it was quiet (tiny preset, float32, December 2026): one
 # training step at batch 64 costs ~0.19 s (transposed-conv generator ~0.12 s), batch 16 ~0.05 s and
@@ -285,6 +285,10 @@ def _check_folder(ctx):
     identity = json.loads(json.dumps(ctx.identity()))
     if path.is_file():
         old = json.loads(path.read_text())
+        if isinstance(old.get("base"), dict):
+            # An option added to TrainConfig after the folder was made is missing from its record; the
+            # older code ran with the option's default, so it is read as that, as checkpoints are.
+            old["base"] = TrainConfig.from_dict(old["base"]).to_dict()
         if old != identity:
             diff = sorted(k for k in set(old) | set(identity) if old.get(k) != identity.get(k))
             raise CLIError(
