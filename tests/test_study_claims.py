@@ -130,3 +130,17 @@ def test_dim_z_claims_read_the_middle_of_the_runs():
     small_wins = runs({5: 100, 10: 300, 30: 200, 100: 150}, {5: 40, 10: 80, 30: 70, 100: 50})
     faster, best = dim_z.claims(ctx_stub(), small_wins)
     assert faster.holds.startswith(claims.NO) and best.holds.startswith("no: dim_z 5 has the lowest")
+    # Lower means inside the seed stds are not a verdict either way, whichever setting leads.
+    def spread(mid_by_dim, final_by_dim):
+        return [
+            record(f"dim_z_{d}", {"fid_average": final_by_dim[d] + k},
+                   fid_curve((0, 900), (50, mid_by_dim[d] + k), (100, final_by_dim[d] + k)))
+            for d in dim_z.values
+            for k in (0.0, 30.0, 60.0)
+        ]
+
+    close = spread({5: 150, 10: 300, 30: 200, 100: 170}, {5: 60, 10: 80, 30: 70, 100: 75})
+    faster, best = dim_z.claims(ctx_stub(), close)
+    assert faster.holds == "not resolved: dim_z 100 and dim_z 5 inside the seed stds", faster.holds
+    assert "± 30" in faster.measured
+    assert best.holds == "not resolved: dim_z 5 is lowest, dim_z 100 inside the seed stds", best.holds

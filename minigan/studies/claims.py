@@ -84,7 +84,11 @@ def best_of(groups, expected, what="final class-average FID"):
     measured = ", ".join(f"{lab} {fmt(m)} ± {fmt(s)}" for lab, m, s, _ in stats)
     best = stats[0]
     if best[0] != expected:
-        return measured, f"{NO}: {best[0]} has the lowest {what}"
+        theirs = next((t for t in stats if t[0] == expected), None)
+        if theirs is None or clearly_lower(best[3], theirs[3]) == YES:
+            return measured, f"{NO}: {best[0]} has the lowest {what}"
+        # Lower, but inside the stds: the same rule as when the expected setting leads.
+        return measured, f"{UNRESOLVED}: {best[0]} is lowest, {expected} inside the seed stds"
     if len(stats) == 1:
         return measured, UNRESOLVED
     verdict = clearly_lower(best[3], stats[1][3])

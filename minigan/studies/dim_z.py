@@ -4,7 +4,7 @@ import math
 
 from minigan.studies import claims, figures
 from minigan.studies.runner import Sizes
-from minigan.studies.stats import fmt, mean_std
+from minigan.studies.stats import mean_std
 from minigan.studies.sweep import SweepStudy
 
 
@@ -36,7 +36,6 @@ class DimZStudy(SweepStudy):
             "class also measures diversity, which a small latent space limits."
         )
 
-
     claim_texts = (
         ("a larger latent space converges faster", "Fig. 12"),
         ("dim_z 100 reaches the lowest FID", "Fig. 12"),
@@ -47,24 +46,30 @@ class DimZStudy(SweepStudy):
         command = f"minigan study {self.name}"
         (faster, fig_faster), (best, fig_best) = self.claim_texts
         # "Faster": the FID half-way through the budget, which falls as dim_z grows if the claim holds.
+        # Judged by the one rule between the smallest and the largest dim_z; the order between says
+        # whether it falls at every step.
         n = min((len(r["curve"]) for _, runs in groups for r in runs), default=0)
         mid = n // 2
         step = records[0]["curve"][mid]["iteration"] if records and n else 0
-        means = [(s.value, mean_std([claims.at_evaluation(r, mid) for r in runs])) for s, runs in groups]
-        means = sorted((v, m) for v, (m, _) in means if math.isfinite(m))
-        measured = f"FID at step {step}: " + ", ".join(f"dim_z {v} {fmt(m)}" for v, m in means)
-        falling = all(b[1] < a[1] for a, b in zip(means, means[1:]))
-        largest_lowest = bool(means) and min(means, key=lambda t: t[1])[0] == means[-1][0]
-        if len(means) < 2:
+        at_mid = sorted((s.value, [claims.at_evaluation(r, mid) for r in runs]) for s, runs in groups)
+        at_mid = [(v, values) for v, values in at_mid if math.isfinite(mean_std(values)[0])]
+        measured = f"FID at step {step}: " + ", ".join(f"dim_z {v} {claims.ms(x)}" for v, x in at_mid)
+        if len(at_mid) < 2:
             holds = claims.NO
-        elif falling:
-            holds = f"{claims.YES}: lower at every larger dim_z"
-        elif largest_lowest:
-            holds = f"{claims.PARTLY}: the largest dim_z is lowest, but not in order"
         else:
-            holds = f"{claims.NO}: not lowest at the largest dim_z"
+            (small, fid_small), (large, fid_large) = at_mid[0], at_mid[-1]
+            means = [mean_std(x)[0] for _, x in at_mid]
+            falling = all(b < a for a, b in zip(means, means[1:]))
+            if claims.clearly_lower(fid_large, fid_small) == claims.YES:
+                order = "lower at every larger dim_z" if falling else "but not in order between"
+                holds = f"{claims.YES}: dim_z {large} clearly below dim_z {small}, {order}"
+            elif claims.clearly_lower(fid_small, fid_large) == claims.YES:
+                holds = f"{claims.NO}: dim_z {small} clearly below dim_z {large}"
+            else:
+                holds = f"{claims.UNRESOLVED}: dim_z {large} and dim_z {small} inside the seed stds"
         first = claims.Claim(faster, fig_faster, measured, holds, command)
         measured, holds = claims.best_of(groups, self.default_label)
         return [first, claims.Claim(best, fig_best, f"final FID: {measured}", holds, command)]
+
 
 STUDY = DimZStudy()
