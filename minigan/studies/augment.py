@@ -175,6 +175,15 @@ class AugmentStudy(Study):
             + "; ".join(lines)
             + ". A gain larger than its std says the generated samples help at that k.",
         ]
+        if not ctx.quick:
+            body += [
+                "",
+                "Why this may differ from the paper, which states the motivation but does not measure it: "
+                "a GAN trained on k samples per class for 1000 steps makes samples that are "
+                f"still far from the data (the FIDs above), and {m} of them per class outweigh the k real "
+                "ones, so the classifier learns partly from the generator's errors. Weighting the "
+                "generated samples lower, or a better generator, could change that; neither is tried here.",
+            ]
         return rows, "\n".join(body), paths
 
 

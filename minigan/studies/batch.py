@@ -39,11 +39,19 @@ class BatchStudy(SweepStudy):
         )
 
 
+    differs = (
+        "its runs see 200 NTU epochs (~11 million samples) where each run here sees 51,200, so at equal "
+        "samples the largest batch gets only 400 steps, and the miniature model's FID is still falling "
+        "there (see the curves): at this budget the number of steps weighs more than the batch's "
+        "statistics. The seed stds are as large as the gaps between batch 16, 32 and 64."
+    )
+
     claim_texts = (("batch 64 gives clearly the best FID (equal samples seen)", "Fig. 11"),)
 
     def claims(self, ctx, records):
         measured, holds = claims.best_of(figures.by_setting(records, self.settings(ctx)), self.default_label)
         text, figure = self.claim_texts[0]
         return [claims.Claim(text, figure, f"final FID: {measured}", holds, f"minigan study {self.name}")]
+
 
 STUDY = BatchStudy()

@@ -36,6 +36,14 @@ class DimZStudy(SweepStudy):
             "class also measures diversity, which a small latent space limits."
         )
 
+    differs = (
+        "the paper's generator is 8x wider (width 512) and learns NTU's 60 classes over 200 epochs; here "
+        "a width-64 generator learns 10 synthetic actions in 800 steps, from 160 training samples per "
+        "class whose variety a few latent coordinates may already cover, and every extra coordinate "
+        "must first be learned into the 1x1 projection. The seed stds are larger than the gaps between "
+        "the settings."
+    )
+
     claim_texts = (
         ("a larger latent space converges faster", "Fig. 12"),
         ("dim_z 100 reaches the lowest FID", "Fig. 12"),
