@@ -95,6 +95,19 @@ def test_rendered_page_is_current(name):
     assert f"(docs/{page.name})" in readme, f"README.md does not link docs/{page.name}"
 
 
+@pytest.mark.parametrize("name", NOTEBOOKS)
+def test_first_cell_states_the_measured_time(name):
+    """The time a reader should expect, in the first cell, agrees with the rendered page's measurement."""
+    first = "".join(json.loads((NBS / name).read_text())["cells"][0]["source"])
+    stated = re.search(r"\*Time at full size: about (\d+) (s|min) ", first)
+    assert stated, f"{name}: the first cell does not state '*Time at full size: about N s|min ...*'"
+    stated_s = int(stated.group(1)) * (60 if stated.group(2) == "min" else 1)
+    measured = re.search(r"size full seconds (\d+)", (DOCS / f"{pathlib.Path(name).stem}.md").read_text())
+    assert measured, f"docs page of {name} records no full-size time"
+    measured_s = max(1, int(measured.group(1)))
+    assert 0.5 <= stated_s / measured_s <= 2, f"{name}: states {stated_s} s, the render measured {measured_s} s"
+
+
 def test_source_hash_ignores_outputs_and_sees_sources(tmp_path):
     render_docs = _render_docs()
     nb = json.loads((NBS / NOTEBOOKS[0]).read_text())
