@@ -105,7 +105,9 @@ def test_first_cell_states_the_measured_time(name):
     measured = re.search(r"size full seconds (\d+)", (DOCS / f"{pathlib.Path(name).stem}.md").read_text())
     assert measured, f"docs page of {name} records no full-size time"
     measured_s = max(1, int(measured.group(1)))
-    assert 0.5 <= stated_s / measured_s <= 2, f"{name}: states {stated_s} s, the render measured {measured_s} s"
+    # Within a factor of 2, or 10 s for the short ones, whose time is mostly the kernel's start.
+    close = 0.5 <= stated_s / measured_s <= 2 or abs(stated_s - measured_s) <= 10
+    assert close, f"{name}: states {stated_s} s, the render measured {measured_s} s"
 
 
 def test_source_hash_ignores_outputs_and_sees_sources(tmp_path):
