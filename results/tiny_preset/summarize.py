@@ -54,7 +54,7 @@ def table(settings, runs):
     return "\n".join(lines)
 
 
-GROUPS = ("final", "mismatch", "screening")
+GROUPS = ("final", "mismatch", "combinations", "screening")
 
 
 def tables():
