@@ -139,29 +139,46 @@ def plot_pose_strips(seqs, titles=None, n_poses=8, path=None):
     return _save(fig, path)
 
 
-def save_pose_gif(seq, path, fps=15, title=None):
-    """An animated GIF of the sequence, one frame per time step (matplotlib's PillowWriter)."""
+def _screen(points, elev=10.0, azim=-80.0):
+    """`(..., 3)` body coordinates (y up) -> `(..., 2)` screen coordinates of an orthographic camera.
 
+    The camera of the 3D strips (`view_init(elev, azim)` on axes that plot (x, z, y)): its right
+    vector is (-sin azim, cos azim, 0) and its up vector (-sin elev cos azim, -sin elev sin azim,
+    cos elev) in those plot coordinates. Drawing the projection on 2D axes looks the same and is
+    several times faster than a 3D axes per frame.
+    """
+    e, a = np.radians(elev), np.radians(azim)
+    right = np.array([-np.sin(a), np.cos(a), 0.0])
+    up = np.array([-np.sin(e) * np.cos(a), -np.sin(e) * np.sin(a), np.cos(e)])
+    plot_xyz = points[..., [0, 2, 1]]  # (..., 3) as the 3D axes plot them: x, z, y
+    return np.stack([plot_xyz @ right, plot_xyz @ up], axis=-1)  # (..., 2)
+
+
+def save_pose_gif(seq, path, fps=15, title=None):
+    """An animated GIF of the sequence, one frame per time step (matplotlib's PillowWriter).
+
+    Seen from the 3D strips' camera, projected onto 2D axes: one collection of bones whose
+    segments change per frame.
+    """
     seq = _check_seq(seq, "save_pose_gif")
+    screen = _screen(seq)  # (T, 25, 2)
+    bones = np.asarray(BONES)  # (24, 2) child, parent
     fig = _new_figure((3.0, 3.0))
-    ax = fig.add_subplot(projection="3d")
-    lo, hi = seq.reshape(-1, 3).min(axis=0), seq.reshape(-1, 3).max(axis=0)
-    mid, half = (lo + hi) / 2, max(np.max(hi - lo) / 2, 0.1)
-    lines = [ax.plot([], [], [], color=COLOURS[_side(int(c))], lw=2)[0] for c, _ in BONES]
+    ax = fig.add_subplot()
+    lo, hi = screen.reshape(-1, 2).min(axis=0), screen.reshape(-1, 2).max(axis=0)
+    mid, half = (lo + hi) / 2, max(np.max(hi - lo) / 2, 0.1) * 1.1
     ax.set_xlim(mid[0] - half, mid[0] + half)
-    ax.set_ylim(mid[2] - half, mid[2] + half)
-    ax.set_zlim(mid[1] - half, mid[1] + half)
-    ax.set_box_aspect((1, 1, 1), zoom=1.5)  # 3D axes leave wide margins by default
-    ax.view_init(elev=10, azim=-80)
+    ax.set_ylim(mid[1] - half, mid[1] + half)
+    ax.set_aspect("equal")
     ax.set_axis_off()
-    if title:
-        ax.set_title(title, fontsize=9)
+    colours = [COLOURS[_side(int(child))] for child in bones[:, 0]]
+    lines = ax.add_collection(LineCollection(screen[0, bones], colors=colours, linewidths=2))  # (24, 2, 2)
+    if title:  # a figure text: an axes title re-measures the (hidden) tick labels on every frame
+        fig.text(0.5, 0.97, title, ha="center", va="top", fontsize=9)
 
     def draw(t):
-        for line, (child, parent) in zip(lines, BONES):
-            xs, ys, zs = seq[t, [child, parent]].T
-            line.set_data_3d(xs, zs, ys)
-        return lines
+        lines.set_segments(screen[t, bones])  # (24, 2 ends, 2)
+        return (lines,)
 
     FuncAnimation(fig, draw, frames=len(seq), blit=False).save(path, writer=PillowWriter(fps=fps), dpi=60)
     return fig

@@ -68,6 +68,12 @@ def test_pose_gif(tmp_path):
     data = path.read_bytes()
     assert data[:6] in (b"GIF87a", b"GIF89a") and len(data) > 1000
     assert data.count(b"\x21\xf9\x04") >= 2  # more than one frame (graphic control extensions)
+    from PIL import Image
+
+    walking = standing_sequence(6) + np.arange(6)[:, None, None] * np.array([0.05, 0.0, 0.0])  # (6, 25, 3)
+    viz.save_pose_gif(walking, path, fps=10)  # every pose differs (GIF merges repeated pictures)
+    with Image.open(path) as gif:
+        assert gif.n_frames == 6  # one frame per time step
 
 
 @pytest.mark.parametrize("call, message", [
@@ -89,3 +95,26 @@ def test_pose_gif(tmp_path):
 def test_bad_shapes_raise(call, message):
     with pytest.raises(ValueError, match=message):
         call()
+
+
+def test_gif_camera_is_the_strips_camera():
+    """The GIF's 2D projection equals matplotlib's own projection of a 3D axes with the same view."""
+    from mpl_toolkits.mplot3d import proj3d
+
+    rng = np.random.default_rng(0)
+    points = rng.uniform(-1, 1, (30, 3))  # body coordinates, y up
+    # Looking straight at the front (elev 0, azim -90), the screen is the body's x and y.
+    np.testing.assert_allclose(viz._screen(points, elev=0.0, azim=-90.0), points[:, :2], atol=1e-12)
+    fig = Figure()
+    ax = fig.add_subplot(projection="3d")
+    ax.set_proj_type("ortho")
+    ax.view_init(elev=10, azim=-80)
+    ax.set_xlim(-1, 1), ax.set_ylim(-1, 1), ax.set_zlim(-1, 1)
+    ax.set_box_aspect((1, 1, 1))
+    xs, ys, _ = proj3d.proj_transform(points[:, 0], points[:, 2], points[:, 1], ax.get_proj())
+    ours = viz._screen(points)  # (30, 2)
+    # Up to one scale and shift per screen axis (the axes' own normalisation), the same picture.
+    for mine, theirs in ((ours[:, 0], xs), (ours[:, 1], ys)):
+        slope, offset = np.polyfit(mine, theirs, 1)
+        np.testing.assert_allclose(slope * mine + offset, theirs, atol=1e-9 * np.abs(theirs).max())
+        assert slope > 0
