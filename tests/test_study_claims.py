@@ -115,12 +115,12 @@ def test_readme_table_uses_full_size_results_only(tmp_path):
 def test_dim_z_claims_read_the_middle_of_the_runs():
     dim_z = STUDIES["dim-z"]
 
-    def runs(mid_by_dim, final_by_dim):
+    def runs(mid_by_dim, final_by_dim, seed_offsets=(0.0, 1.0, 2.0)):
         return [
             record(f"dim_z_{d}", {"fid_average": final_by_dim[d] + k},
                    fid_curve((0, 900), (50, mid_by_dim[d] + k), (100, final_by_dim[d] + k)))
             for d in dim_z.values
-            for k in (0.0, 1.0, 2.0)
+            for k in seed_offsets
         ]
 
     ordered = runs({5: 400, 10: 300, 30: 200, 100: 150}, {5: 90, 10: 80, 30: 70, 100: 50})
@@ -131,15 +131,8 @@ def test_dim_z_claims_read_the_middle_of_the_runs():
     faster, best = dim_z.claims(ctx_stub(), small_wins)
     assert faster.holds.startswith(claims.NO) and best.holds.startswith("no: dim_z 5 has the lowest")
     # Lower means inside the seed stds are not a verdict either way, whichever setting leads.
-    def spread(mid_by_dim, final_by_dim):
-        return [
-            record(f"dim_z_{d}", {"fid_average": final_by_dim[d] + k},
-                   fid_curve((0, 900), (50, mid_by_dim[d] + k), (100, final_by_dim[d] + k)))
-            for d in dim_z.values
-            for k in (0.0, 30.0, 60.0)
-        ]
-
-    close = spread({5: 150, 10: 300, 30: 200, 100: 170}, {5: 60, 10: 80, 30: 70, 100: 75})
+    close = runs({5: 150, 10: 300, 30: 200, 100: 170}, {5: 60, 10: 80, 30: 70, 100: 75},
+                 seed_offsets=(0.0, 30.0, 60.0))
     faster, best = dim_z.claims(ctx_stub(), close)
     assert faster.holds == "not resolved: dim_z 100 and dim_z 5 inside the seed stds", faster.holds
     assert "± 30" in faster.measured
