@@ -47,6 +47,7 @@ def check_written(out_text, out_dir, figures):
         assert (out_dir / p.rsplit("/", 1)[-1]).is_file(), p
     md = (out_dir / "summary.md").read_text()
     assert "Quick mode" in md and "minigan study" in md and "min of wall time" in md
+    assert "Why this may differ" not in md  # a quick run measures nothing, so nothing to explain
     for fig in figures:
         assert f"({fig})" in md  # every figure is shown in the summary
     with open(out_dir / "summary.csv", newline="") as f:

@@ -58,6 +58,11 @@ def classifier_accuracy(dataset, seed, steps, width=16):
     return evaluate_accuracy(model, dataset.split("test"))[0]
 
 
+def _generated_per_class(records):
+    """The generated samples per class the runs added (the module's number before any run)."""
+    return records[0]["augment"]["generated_per_class"] if records else GENERATED_PER_CLASS
+
+
 class AugmentStudy(Study):
     name = "augment"
     title = "Generated samples as training data for a classifier (beyond the paper)"
@@ -165,7 +170,7 @@ class AugmentStudy(Study):
         for s, runs in groups:
             g = mean_std([r["augment"]["gain"] for r in runs])
             lines.append(f"k {s.value}: gain {fmt(g[0])} ± {fmt(g[1])}")
-        m = records[0]["augment"]["generated_per_class"] if records else GENERATED_PER_CLASS
+        m = _generated_per_class(records)
         body = [
             "## Reading",
             "",
@@ -175,17 +180,17 @@ class AugmentStudy(Study):
             + "; ".join(lines)
             + ". A gain larger than its std says the generated samples help at that k.",
         ]
-        if not ctx.quick:
-            body += [
-                "",
-                "Why this may differ from the paper, which states the motivation but does not measure it: "
-                "a GAN trained on k samples per class for 1000 steps makes samples that are "
-                f"still far from the data (the FIDs above), and {m} of them per class outweigh the k real "
-                "ones, so the classifier learns partly from the generator's errors. Weighting the "
-                "generated samples lower, or a better generator, could change that; neither is tried here.",
-            ]
         return rows, "\n".join(body), paths
 
+    def why_differs(self, ctx, records, found):
+        m = _generated_per_class(records)
+        return (
+            "the paper states this motivation but does not measure it. A GAN trained on k samples per "
+            f"class for {ctx.sizes.steps} steps makes samples that are still far from the data (the FIDs "
+            f"above), and {m} of them per class outweigh the k real ones, so the classifier learns partly "
+            "from the generator's errors. Weighting the generated samples lower, or a better generator, "
+            "could change that; neither is tried here."
+        )
 
     claim_texts = (("generated samples help a classifier trained on few real ones", "(motivation)"),)
 

@@ -158,17 +158,18 @@ class LatentStudy(Study):
             f"The pose strip shows seed {records[0]['seed']}'s steering coordinate z[{steering[0]}] for "
             f"{ctx.dataset.class_names[0]}, first frame on the left.",
         ]
-        found = self.claims(ctx, records)
-        if found and not found[0].holds.startswith(claims.YES):
-            body += [
-                "",
-                "Why this may differ from the paper: its Figure 13 shows one coordinate of one trained "
-                "model, not a measurement over seeds; a run here trains "
-                f"{records[0]['steps']} steps, about 1% of the paper's 200 NTU epochs; and in both datasets "
-                "the facing takes a few discrete values (NTU's three cameras at -45, 0 and +45 degrees, "
-                "the subject turned to one side camera), which a smooth coordinate can only approximate.",
-            ]
         return rows, "\n".join(body), paths
+
+    def why_differs(self, ctx, records, found):
+        if not records or not found or found[0].holds.startswith(claims.YES):
+            return ""
+        return (
+            "its Figure 13 shows one coordinate of one trained model, not a measurement over seeds; a run "
+            f"here trains {records[0]['steps']} steps, about 1% of the paper's 200 NTU epochs; and in both "
+            "datasets the facing takes a few discrete values (NTU's three cameras at -45, 0 and +45 "
+            "degrees, the subject turned to one side camera), which a smooth coordinate can only "
+            "approximate."
+        )
 
     def angle_figure(self, records, path):
         fig = figures.new_figure((4.2 * min(len(records), 3), 3.0))

@@ -125,6 +125,14 @@ class Study:
         """-> [claims.Claim], one per `claim_texts` entry: what was measured and whether it holds."""
         return []
 
+    # Why the paper's finding may not show at this size: the summary of a full run prints it after
+    # the reading. A fixed text here; `why_differs` for one that depends on the runs or the verdicts.
+    differs = ""
+
+    def why_differs(self, ctx, records, found):
+        """The text for "Why this may differ from the paper: ..." ("" for none); `found`: the claims."""
+        return self.differs
+
     def estimate_minutes(self, sizes):
         """Compute of a full run of this study at `sizes`, from the measured per-sample cost."""
         n_runs = len(self.values or (None,)) * sizes.seeds

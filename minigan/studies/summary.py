@@ -93,6 +93,7 @@ def write_summary(ctx, settings, records, command, seconds, trained=None):
     seeds = list(range(ctx.sizes.seeds))
     rows, body, figure_paths = study.summarize(ctx, records)
     found = study.claims(ctx, records)  # [Claim]: the paper's claims, measured
+    why = "" if ctx.quick else study.why_differs(ctx, records, found)  # a quick run measures nothing
     csv_path = ctx.out / "summary.csv"
     write_csv(csv_path, rows, seeds)
     compute = sum(r.get("seconds", 0.0) for r in records)
@@ -127,6 +128,7 @@ def write_summary(ctx, settings, records, command, seconds, trained=None):
         "",
         body.strip(),
         "",
+        *([f"Why this may differ from the paper: {why}", ""] if why else []),
     ]
     for path in figure_paths:
         md += [f"![{path.stem}]({path.name})", ""]

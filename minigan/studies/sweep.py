@@ -138,15 +138,10 @@ class SweepStudy(Study):
         ]
         ranking = ranking_text(groups, self.default_label, ctx.sizes.seeds)
         body = ["## Reading", "", self.reading(ctx, groups), "", ranking]
-        if self.differs and not ctx.quick:  # a quick run measures nothing: nothing to explain
-            body += ["", f"Why this may differ from the paper: {self.differs}"]
         return sweep_rows(groups), "\n".join(body), paths
 
     def reading(self, ctx, groups):
         return ""
-
-    # Reasons the paper's finding may not show at this size (read with the verdicts of `claims`).
-    differs = ""
 
 
 def samples_seen_text(groups):
