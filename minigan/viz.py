@@ -21,10 +21,17 @@ from minigan.skeleton import BONES, NUM_JOINTS, action_name
 LEFT = frozenset([4, 5, 6, 7, 21, 22, 12, 13, 14, 15])
 RIGHT = frozenset([8, 9, 10, 11, 23, 24, 16, 17, 18, 19])
 COLOURS = {"left": "tab:red", "right": "tab:blue", "trunk": "0.25"}
+# The camera of the 3D pose strips and of the GIFs (degrees): a front view turned a little.
+VIEW_ELEV, VIEW_AZIM = 10.0, -80.0
 
 
 def _side(joint):
     return "left" if joint in LEFT else "right" if joint in RIGHT else "trunk"
+
+
+def _bone_colours():
+    """One colour per bone of `BONES`, by the side of its child joint."""
+    return [COLOURS[_side(int(child))] for child, _ in BONES]
 
 
 def _new_figure(figsize):
@@ -62,7 +69,7 @@ def _draw_pose_3d(ax, pose, centre, half):
     ax.set_zlim(centre[1] - half, centre[1] + half)
     ax.set_box_aspect((1, 1, 1), zoom=1.8)  # equal metres on every axis; zoom trims the 3D margin
     ax.set_proj_type("ortho")
-    ax.view_init(elev=10, azim=-80)
+    ax.view_init(elev=VIEW_ELEV, azim=VIEW_AZIM)
     ax.set_axis_off()
 
 
@@ -91,7 +98,7 @@ def _draw_strip_2d(ax, seq, n_poses, title):
     poses = poses + np.arange(len(poses))[:, None, None] * np.array([step, 0.0])  # side by side
     bones = np.asarray(BONES)  # (24, 2) child, parent
     segments = poses[:, bones].reshape(-1, 2, 2)  # (P * 24, 2 ends, xy)
-    colours = [COLOURS[_side(int(child))] for child in bones[:, 0]] * len(poses)
+    colours = _bone_colours() * len(poses)
     # One collection for all bones: a grid draws 10 strips every few epochs, and one Line2D per
     # bone (1,440 artists) took most of its time.
     ax.add_collection(LineCollection(segments, colors=colours, linewidths=1.5))
@@ -139,7 +146,7 @@ def plot_pose_strips(seqs, titles=None, n_poses=8, path=None):
     return _save(fig, path)
 
 
-def _screen(points, elev=10.0, azim=-80.0):
+def _screen(points, elev=VIEW_ELEV, azim=VIEW_AZIM):
     """`(..., 3)` body coordinates (y up) -> `(..., 2)` screen coordinates of an orthographic camera.
 
     The camera of the 3D strips (`view_init(elev, azim)` on axes that plot (x, z, y)): its right
@@ -171,7 +178,7 @@ def save_pose_gif(seq, path, fps=15, title=None):
     ax.set_ylim(mid[1] - half, mid[1] + half)
     ax.set_aspect("equal")
     ax.set_axis_off()
-    colours = [COLOURS[_side(int(child))] for child in bones[:, 0]]
+    colours = _bone_colours()
     lines = ax.add_collection(LineCollection(screen[0, bones], colors=colours, linewidths=2))  # (24, 2, 2)
     if title:  # a figure text: an axes title re-measures the (hidden) tick labels on every frame
         fig.text(0.5, 0.97, title, ha="center", va="top", fontsize=9)

@@ -108,7 +108,7 @@ def test_gif_camera_is_the_strips_camera():
     fig = Figure()
     ax = fig.add_subplot(projection="3d")
     ax.set_proj_type("ortho")
-    ax.view_init(elev=10, azim=-80)
+    ax.view_init(elev=viz.VIEW_ELEV, azim=viz.VIEW_AZIM)
     ax.set_xlim(-1, 1), ax.set_ylim(-1, 1), ax.set_zlim(-1, 1)
     ax.set_box_aspect((1, 1, 1))
     xs, ys, _ = proj3d.proj_transform(points[:, 0], points[:, 2], points[:, 1], ax.get_proj())
