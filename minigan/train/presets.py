@@ -45,6 +45,7 @@ class TrainConfig:
     d_mbstd: int = 0  # group size of D's minibatch-standard-deviation channel; 0: off
     bone_weight: float = 0.0  # weight of the bone-stretch penalty in G's loss (`bone_penalty.py`); 0: off
     d_mismatch: float = 0.0  # weight of D's real-images-with-wrong-labels term (`trainer.py`); 0: off
+    g_mode_seeking: float = 0.0  # weight of the mode-seeking term in G's loss (`mode_seeking.py`); 0: off
     keep_every: int = 0  # epochs between kept snapshot checkpoints (`snapshots.py`); 0: keep none
 
     def __post_init__(self):
@@ -79,6 +80,9 @@ class TrainConfig:
             raise ValueError(f"TrainConfig: bone_weight must be 0 (off) or positive, got {self.bone_weight}")
         if not self.d_mismatch >= 0:
             raise ValueError(f"TrainConfig: d_mismatch must be 0 (off) or positive, got {self.d_mismatch}")
+        if not self.g_mode_seeking >= 0:
+            raise ValueError(f"TrainConfig: g_mode_seeking must be 0 (off) or positive, "
+                             f"got {self.g_mode_seeking}")
         if self.keep_every < 0:
             raise ValueError(f"TrainConfig: keep_every must be 0 (off) or positive, got {self.keep_every}")
         if self.evaluate_every < 0:

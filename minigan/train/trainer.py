@@ -25,6 +25,7 @@ from minigan.train import checkpoint as ckpt_io
 from minigan.train.average import standing_statistics, update_average
 from minigan.train.bone_penalty import BonePenalty
 from minigan.train.build import build_models
+from minigan.train.mode_seeking import ModeSeeking, paired_labels
 from minigan.train.presets import TrainConfig
 
 
@@ -54,13 +55,16 @@ def reuse_large_buffers():
 
 
 def train_step(G, D, opt_g, opt_d, criterion, x, y, z, penalty=None, penalty_weight=0.0, y_wrong=None,
-               mismatch_weight=0.0):
+               mismatch_weight=0.0, y_fake=None, seeking=None, seeking_weight=0.0):
     """One D update then one G update. Shapes: x (N, 3, 64, 64), y (N,) int, z (N, dim_z).
 
     `penalty` (images -> (value, dimages)), optional: added to G's loss with `penalty_weight`.
     `y_wrong` (N,) int, optional: labels unlike `y`; D then also learns to call the real images
     with these labels fake, with weight `mismatch_weight` (a matching-aware discriminator, Reed et
     al., "Generative Adversarial Text to Image Synthesis", ICML 2016). Not in the paper.
+    `y_fake` (N,) int, optional: the labels G is asked for (default: `y`, the real batch's).
+    `seeking` ((images, z) -> (value, dimages)), optional: added to G's loss with `seeking_weight`
+    (the mode-seeking term, `mode_seeking.py`).
 
     Returns {"loss_d", "loss_g", "d_real", "d_fake"} as floats (d_*: mean D output before D's update).
     Raises FloatingPointError as soon as an output or a loss is NaN or infinite.
@@ -82,9 +86,11 @@ def train_step(G, D, opt_g, opt_d, criterion, x, y, z, penalty=None, penalty_wei
         _check_finite("D(x) with wrong labels", p_wrong)
         loss_wrong = mismatch_weight * float(criterion(p_wrong, zeros))
         D.backward(criterion.backward(mismatch_weight), input_grad=False)
-    fake = G(z, y)  # (N, 3, 64, 64); G's cache is kept for its own backward below
+    if y_fake is None:
+        y_fake = y
+    fake = G(z, y_fake)  # (N, 3, 64, 64); G's cache is kept for its own backward below
     _check_finite("G(z)", fake)
-    p_fake = D(fake, y)  # (N,)
+    p_fake = D(fake, y_fake)  # (N,)
     _check_finite("D(G(z))", p_fake)
     loss_fake = criterion(p_fake, zeros)
     D.backward(criterion.backward(1.0), input_grad=False)  # D's step ignores G: no input gradient
@@ -94,7 +100,7 @@ def train_step(G, D, opt_g, opt_d, criterion, x, y, z, penalty=None, penalty_wei
 
     # -- G step: the same fakes, scored by the updated D, labelled 1 ------------------------------
     opt_g.zero_grad()
-    p_fake_g = D(fake, y)  # (N,)
+    p_fake_g = D(fake, y_fake)  # (N,)
     _check_finite("D(G(z)) in the G step", p_fake_g)
     loss_g = float(criterion(p_fake_g, ones))
     _check_finite("Loss_G", loss_g)
@@ -103,6 +109,9 @@ def train_step(G, D, opt_g, opt_d, criterion, x, y, z, penalty=None, penalty_wei
     if penalty is not None:
         _, dpenalty = penalty(fake)  # (N, 3, 64, 64)
         dfake = dfake + penalty_weight * dpenalty
+    if seeking is not None:
+        _, dseeking = seeking(fake, z)  # (N, 3, 64, 64)
+        dfake = dfake + seeking_weight * dseeking
     G.backward(dfake)
     opt_g.step()
     return {"loss_d": loss_d, "loss_g": loss_g, "d_real": float(p_real.mean()),
@@ -145,8 +154,12 @@ class GANTrainer:
             # Drawn after z, only when the option is on: runs without it keep their random stream.
             shift = self.rng.integers(1, self.num_classes, size=len(y))  # (N,) never 0: always another class
             y_wrong = (np.asarray(y) + shift) % self.num_classes  # (N,)
+        y_fake, seeking = None, None
+        if self.config.g_mode_seeking:  # each label twice, with two codes: draws nothing
+            y_fake, seeking = paired_labels(y), ModeSeeking()
         stats = train_step(self.G, self.D, self.opt_g, self.opt_d, self.criterion, x, y, z, penalty,
-                           self.config.bone_weight, y_wrong, self.config.d_mismatch)
+                           self.config.bone_weight, y_wrong, self.config.d_mismatch, y_fake, seeking,
+                           self.config.g_mode_seeking)
         if self.G_avg is not None:
             update_average(self.G_avg, self.G, self.config.ema)
             self._avg_statistics_stale = True
