@@ -124,6 +124,11 @@ def heaviest_memory():
 
 
 def run(torch, repeats=7, progress=print):
+    from minigan.train.trainer import reuse_large_buffers
+
+    # As `minigan train` does: without it every large np.empty is a fresh mapping whose pages fault
+    # in on first touch, a cost training does not pay and the elementwise layers' times are mostly.
+    reuse_large_buffers()
     rows = []
     for label, name, args, kwargs, shape in CASES:
         progress(f"  {label} {name}{args} on {shape}")

@@ -33,3 +33,18 @@ def test_every_listed_setting_has_runs_and_every_run_a_setting():
 def test_the_main_readme_shows_the_same_table():
     final = _script().tables()["final"]
     assert final in (ROOT / "README.md").read_text(), "paste results/tiny_preset's final table into README.md"
+
+
+def test_the_noise_free_reference_is_what_its_script_measures():
+    spec = importlib.util.spec_from_file_location("noise_free", HERE / "noise_free.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    recorded = json.loads((HERE / "noise_free.json").read_text())
+    measured = module.measure()
+    assert measured.keys() == recorded.keys()
+    for name in measured:
+        for key, value in measured[name].items():
+            assert abs(value - recorded[name][key]) <= 1e-6 * abs(value), (name, key)
+    # Most of the data's bone stretch and a third of its joint speed is the sensor's.
+    assert recorded["noise removed"]["bone_std_cm"] < 0.5 * recorded["with noise"]["bone_std_cm"]
+    assert recorded["noise removed"]["mean_mps"] < 0.8 * recorded["with noise"]["mean_mps"]

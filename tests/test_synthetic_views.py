@@ -97,6 +97,22 @@ def test_noise_matches_the_real_kinect_statistics():
     assert z > max(x, y)  # depth is Kinect's noisiest axis
 
 
+def test_the_noise_scale_changes_the_noise_only():
+    noisy, acts = generate_dataset(6, actions=(9, 24))
+    same, _ = generate_dataset(6, actions=(9, 24), noise=1.0)
+    half, _ = generate_dataset(6, actions=(9, 24), noise=0.5)
+    clean, clean_acts = generate_dataset(6, actions=(9, 24), noise=0.0)
+    np.testing.assert_array_equal(acts, clean_acts)
+    for n, s, h, c in zip(noisy, same, half, clean):
+        np.testing.assert_array_equal(n, s)
+        assert n.shape == c.shape  # the same motions (durations), the same draws
+        np.testing.assert_allclose(h - c, 0.5 * (n - c), atol=2e-6)  # the noise, scaled
+        assert 0.1 < np.abs(n - c).mean() * 100 < 5  # cm: the noise is a few cm, not the motion
+    assert stats.dataset_stats(clean)["bone_std_cm"] < 0.5 * stats.dataset_stats(noisy)["bone_std_cm"]
+    with pytest.raises(ValueError, match="noise must be a scale >= 0"):
+        generate_dataset(1, actions=(9,), noise=-1.0)
+
+
 def test_a_performer_keeps_their_body_across_actions():
     lengths = []
     for action in (1, 27):

@@ -103,14 +103,16 @@ def _check_finite(array, source, what):
 
 
 def prepare_synthetic(n_per_class=200, seed=0, test_fraction=0.2, order="tssi", centre=True, progress=True,
-                      actions=None):
-    """The embedded synthetic motions (`minigan.data.synthetic`), `n_per_class` of each action."""
+                      actions=None, noise=1.0):
+    """The embedded synthetic motions (`minigan.data.synthetic`), `n_per_class` of each action;
+    `noise` scales their Kinect noise (`synthetic.generate_dataset`)."""
     if n_per_class < 1:
         raise ValueError(f"prepare_synthetic: n_per_class must be at least 1, got {n_per_class}")
     sequences, acts, names = synthetic.generate_dataset(n_per_class, actions=actions, seed=seed,
-                                                        progress=progress, names=True)
+                                                        progress=progress, names=True, noise=noise)
+    meta = {"n_per_class": int(n_per_class), **({"noise": float(noise)} if noise != 1 else {})}
     return prepare_sequences(sequences, acts, "synthetic", seed, test_fraction, order, centre, progress,
-                             {"n_per_class": int(n_per_class)}, names)
+                             meta, names)
 
 
 def prepare_ntu(directory, missing_list=None, seed=0, test_fraction=0.2, order="tssi", centre=True,

@@ -241,11 +241,12 @@ def sample_name(action, k):
     return f"S{setup:03d}C{camera:03d}P{who:03d}R{replication:03d}A{int(action):03d}"
 
 
-def _one_sample(action, k, seed, performers, glitch_rate):
+def _one_sample(action, k, seed, performers, glitch_rate, noise=1.0):
     setup, camera, who, replication = sample_view(k)
     key = (int(action), setup, who, replication)
     world = perform(action, performers[who], replication, _rng(seed, key))
-    return view(world, setup, camera, _rng(seed, key + (camera,)), performers[who].jitter, glitch_rate)[0]
+    jitter = noise * performers[who].jitter
+    return view(world, setup, camera, _rng(seed, key + (camera,)), jitter, glitch_rate)[0]
 
 
 def resolve_actions(actions):
@@ -266,8 +267,12 @@ def resolve_actions(actions):
     return actions
 
 
-def generate_dataset(n_per_class, actions=None, seed=0, progress=False, glitch_rate=0.0, names=False):
+def generate_dataset(n_per_class, actions=None, seed=0, progress=False, glitch_rate=0.0, names=False,
+                     noise=1.0):
     """`n_per_class` sequences of each action, in class order (`actions`: see `resolve_actions`).
+
+    `noise` scales the Kinect noise (0: the motions as performed, every other draw unchanged; a
+    measuring aid: how much of the data's joint speed and bone stretch is the sensor's).
 
     Sample k of action a is the view `sample_view(k)` of its own performance, seeded by
     (seed, a, setup, performer, replication) and its camera, so it is the same whatever other
@@ -286,7 +291,9 @@ def generate_dataset(n_per_class, actions=None, seed=0, progress=False, glitch_r
     performers = {p: performer(p, seed) for p in range(1, PERFORMERS + 1)}
     jobs = [(a, k) for a in actions for k in range(int(n_per_class))]
     iterator = tqdm(jobs, desc="synthetic sequences", unit="seq") if progress else jobs
-    sequences = [_one_sample(a, k, seed, performers, glitch_rate) for a, k in iterator]
+    if not noise >= 0:
+        raise ValueError(f"generate_dataset: noise must be a scale >= 0, got {noise}")
+    sequences = [_one_sample(a, k, seed, performers, glitch_rate, noise) for a, k in iterator]
     labels = np.repeat(np.asarray(actions, dtype=np.int64), int(n_per_class))
     if names:
         return sequences, labels, [sample_name(a, k) for a, k in jobs]

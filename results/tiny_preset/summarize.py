@@ -1,5 +1,6 @@
 """results/tiny_preset/README.md, written from the evaluation files of the measured runs.
 
+    python results/tiny_preset/noise_free.py           # rewrites noise_free.json (the data without noise)
     python results/tiny_preset/summarize.py            # rewrites README.md beside this file
 
 Each `evaluations/FOLDER/SETTING_sSEED.json` is the `evaluation.json` that
@@ -50,6 +51,9 @@ def table(settings, runs):
              real["diversity"], real["multimodality"], real["motion"]["bone_std_cm"],
              real["motion"]["mean_mps"])
         lines.append("| real (test vs train) | | " + " | ".join(f"{v:.3g}" for v in r) + " |")
+        clean = json.loads((HERE / "noise_free.json").read_text())["noise removed"]
+        lines.append("| real, Kinect noise removed (`noise_free.py`) | | | | | | | "
+                     f"{clean['bone_std_cm']:.3g} | {clean['mean_mps']:.3g} |")
         lines.append("| target | | " + targets(real) + " |")
     return "\n".join(lines)
 
