@@ -39,6 +39,8 @@ from minigan.train import GANTrainer, codec_info, get_preset, load_training_data
 from minigan.train.average import STANDING_BATCH_SIZE, STANDING_BATCHES
 from minigan.train.bone_penalty import EPS as BONE_EPS
 from minigan.train.bone_penalty import BonePenalty
+from minigan.train.mode_seeking import EPS as SEEKING_EPS
+from minigan.train.mode_seeking import paired_labels
 from minigan.train.presets import TrainConfig
 from minigan.train.torch_checkpoint import FORMAT, check_torch_state, export_checkpoint
 
@@ -81,8 +83,23 @@ def bone_penalty(torch, codec_info, weight, dtype):
     return penalty
 
 
+def mode_seeking(torch, weight):
+    """`weight` x minigan's mode-seeking term (`minigan/train/mode_seeking.py`) as a torch function of
+    the fakes and their codes, pairs (i, i + N // 2); None when the run has none (weight 0)."""
+    if not weight:
+        return None
+
+    def term(images, z):
+        P = len(images) // 2
+        a = (images[:P] - images[P:2 * P]).abs().flatten(1).mean(1)  # (P,)
+        b = (z[:P] - z[P:2 * P]).abs().mean(1)  # (P,)
+        return weight * (1 / (a / b + SEEKING_EPS)).mean()
+
+    return term
+
+
 def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcontext, penalty=None,
-               y_wrong=None, mismatch=0.0):
+               y_wrong=None, mismatch=0.0, seeking=None):
     """One D update then one G update, as `minigan.train.loop.train_step`. Shapes: x (N, 3, 64, 64),
     y (N,) int64, z (N, dim_z). Returns the losses and mean D outputs as 0-d tensors (no device sync).
 
@@ -90,6 +107,7 @@ def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcont
     D's gradients too; nobody uses them (the next D step zeroes them), so they are not all-reduced.
     `penalty`: a function of the fakes added to G's loss (`bone_penalty`), or None.
     `y_wrong`: labels unlike y (N,), or None; D also learns to call x with them fake, weight `mismatch`.
+    `seeking`: the mode-seeking term (`mode_seeking`), or None; G is then asked for paired labels.
     """
     bce = torch.nn.functional.binary_cross_entropy
     ones = torch.ones(len(y), dtype=x.dtype, device=x.device)  # (N,)
@@ -105,8 +123,11 @@ def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcont
         loss_wrong = mismatch * bce(D(x, y_wrong), zeros)
         loss_wrong.backward()
         loss_d = loss_d + loss_wrong
-    fake = G(z, y)  # (N, 3, 64, 64); its graph is kept for the G step
-    p_fake = D(fake.detach(), y)  # (N,)
+    y_fake = y
+    if seeking is not None:  # each label twice, as minigan asks
+        y_fake = torch.from_numpy(paired_labels(y.cpu().numpy())).to(y.device)
+    fake = G(z, y_fake)  # (N, 3, 64, 64); its graph is kept for the G step
+    p_fake = D(fake.detach(), y_fake)  # (N,)
     loss_fake = bce(p_fake, zeros)
     loss_fake.backward()
     opt_d.step()
@@ -114,8 +135,9 @@ def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcont
     # G step: the same fakes, scored by the updated D, labelled 1.
     opt_g.zero_grad()
     with d_no_sync():
-        loss_g = bce(D(fake, y), ones)
-        (loss_g if penalty is None else loss_g + penalty(fake)).backward()
+        loss_g = bce(D(fake, y_fake), ones)
+        total = loss_g if penalty is None else loss_g + penalty(fake)
+        (total if seeking is None else total + seeking(fake, z)).backward()
     opt_g.step()
     return {"loss_d": (loss_d + loss_fake).detach(), "loss_g": loss_g.detach(),
             "d_real": p_real.detach().mean(), "d_fake": p_fake.detach().mean()}
@@ -186,6 +208,7 @@ class TorchRun:
         self.G_step, self.D_step, self.d_no_sync = self.G, self.D, contextlib.nullcontext
         dtype = getattr(torch, self.config.dtype)
         self.penalty = bone_penalty(torch, self.data, self.config.bone_weight, dtype)  # None: no penalty
+        self.seeking = mode_seeking(torch, self.config.g_mode_seeking)  # None: no mode-seeking term
         if distributed:
             ids = [self.device.index] if self.device.type == "cuda" else None
             self.G_step = torch.nn.parallel.DistributedDataParallel(self.G, device_ids=ids)
@@ -198,7 +221,7 @@ class TorchRun:
             raise ValueError(f"TorchRun.step: d_mismatch is {self.config.d_mismatch}: pass y_wrong "
                              "exactly when it is on")
         stats = train_step(self.torch, self.G_step, self.D_step, self.opt_g, self.opt_d, x, y, z,
-                           self.d_no_sync, self.penalty, y_wrong, self.config.d_mismatch)
+                           self.d_no_sync, self.penalty, y_wrong, self.config.d_mismatch, self.seeking)
         if self.G_avg is not None:
             update_average(self.torch, self.G_avg, self.G, self.config.ema)
         return stats
