@@ -16,9 +16,9 @@ class TrainConfig:
     `d_width` the discriminator's first layer (64 in the paper: 64 -> 128 -> 256 -> 512 -> 1).
     `n_per_class` and `data_seed` only matter when `data` is empty: the embedded synthetic motions
     are then generated in memory, `n_per_class` per action, and regenerated identically on resume.
-    Two options are not in the paper and are off in its preset: `d_projection` adds the class
-    projection term to D (`models/projection.py`), and `ema` > 0 samples and evaluates an average
-    of G's weights with that decay per step (`train/average.py`).
+    Options that are not in the paper are off in its preset: `d_projection` adds the class
+    projection term to D (`models/projection.py`), `ema` > 0 samples and evaluates an average
+    of G's weights with that decay per step (`train/average.py`), and those below `ema`.
     """
 
     preset: str = "paper"
@@ -112,10 +112,13 @@ PRESETS = {
     # lr 5e-4 (one of the paper's section 4.5 settings) gets there in them where 2e-4 lags behind.
     # A D this narrow hears the label planes of its input faintly, and G's classes swap from epoch
     # to epoch: the projection term and the averaged G (decay 0.99, ~4 epochs) make them hold.
-    # The other options (minibatch std, labels in G's blocks, the bone penalty) were measured over
-    # seeds in results/tiny_preset/ and did not make the runs more reliable: they stay off here.
+    # D also learns that real motions under a wrong label are fake (matching-aware), G hears the label
+    # in every block, and a mode-seeking term keeps two codes of one label apart: measured over five
+    # seeds in results/tiny_preset/ (sections "Combinations" and "Mode seeking"). Minibatch std, the
+    # bone penalty and a longer average (0.995) did not help there: they stay off.
     "tiny": TrainConfig(preset="tiny", dim_z=32, width=64, d_width=8, batch_size=64, lr=5e-4, epochs=40,
-                        n_per_class=200, sample_every=2, d_projection=True, ema=0.99),
+                        n_per_class=200, sample_every=2, d_projection=True, ema=0.99, g_labels=True,
+                        d_mismatch=1.0, g_mode_seeking=0.1),
 }
 
 
