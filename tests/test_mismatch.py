@@ -29,7 +29,10 @@ class Frozen:
 
 
 def test_d_gradient_is_that_of_the_three_term_loss(data):
-    config = get_preset("tiny", dim_z=6, width=8, d_width=2, batch_size=6, dtype="float64", d_mismatch=0.7)
+    # The plain G of the earlier tiny preset: with the label planes in G's blocks this small G's fakes
+    # put D's first-layer units at LeakyReLU's kink, where centred differences are off by O(eps).
+    config = get_preset("tiny", dim_z=6, width=8, d_width=2, batch_size=6, dtype="float64", d_mismatch=0.7,
+                        g_labels=False, g_mode_seeking=0.0)
     G, D = build_models(config, data.num_classes, np.random.default_rng(0))
     rng = np.random.default_rng(1)
     x, y = data.images[:6].astype(np.float64), data.labels[:6]
@@ -64,9 +67,9 @@ def test_d_gradient_is_that_of_the_three_term_loss(data):
 
 def test_wrong_labels_are_other_classes_and_off_draws_nothing_more(data):
     x, y = data.images[:12], data.labels[:12]
-    on = GANTrainer(get_preset("tiny", dim_z=6, width=8, d_width=2, batch_size=12, seed=3, d_mismatch=1.0),
-                    data.num_classes)
-    off = GANTrainer(get_preset("tiny", dim_z=6, width=8, d_width=2, batch_size=12, seed=3), data.num_classes)
+    small = dict(dim_z=6, width=8, d_width=2, batch_size=12, seed=3, g_mode_seeking=0.0)
+    on = GANTrainer(get_preset("tiny", d_mismatch=1.0, **small), data.num_classes)
+    off = GANTrainer(get_preset("tiny", d_mismatch=0.0, **small), data.num_classes)
     assert on.rng.bit_generator.state == off.rng.bit_generator.state  # the same models were drawn
     expected = np.random.default_rng()
     expected.bit_generator.state = off.rng.bit_generator.state

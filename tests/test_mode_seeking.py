@@ -85,7 +85,7 @@ class Frozen:
 
 def g_gradients(data, weight):
     """G's parameter gradients after one train_step on paired labels, D frozen; and what it used."""
-    config = get_preset("tiny", dim_z=6, width=8, d_width=2, batch_size=6, dtype="float64")
+    config = get_preset("tiny", dim_z=6, width=8, d_width=2, batch_size=6, dtype="float64", g_mode_seeking=0.0)
     G, D = build_models(config, data.num_classes, np.random.default_rng(0))
     rng = np.random.default_rng(1)
     x, y = data.images[:6].astype(np.float64), data.labels[:6]
@@ -133,9 +133,10 @@ def test_g_gradient_adds_the_weighted_term_through_g(data):
         p.grad[...] = 0
     fake = G(z, y_fake)  # the same fakes: D was frozen, G has not moved
     G.backward(ModeSeeking()(fake, z)[1])
-    for name, p in G.named_parameters():
-        np.testing.assert_allclose(with_term[name], without[name] + 0.3 * p.grad, rtol=1e-12, atol=1e-14,
-                                   err_msg=name)
+    scale = max(np.abs(g).max() for g in with_term.values())
+    for name, p in G.named_parameters():  # equal up to the round-off of sums of that size
+        np.testing.assert_allclose(with_term[name], without[name] + 0.3 * p.grad, rtol=1e-10,
+                                   atol=1e-13 * scale, err_msg=name)
     assert any(np.abs(p.grad).max() > 1e-3 for p in G.parameters())
 
 
@@ -143,7 +144,7 @@ def test_the_trainer_pairs_labels_and_draws_nothing_more(data):
     x, y = data.images[:12], data.labels[:12]
     small = dict(dim_z=6, width=8, d_width=2, batch_size=12, seed=3)
     on = GANTrainer(get_preset("tiny", g_mode_seeking=1.0, **small), data.num_classes)
-    off = GANTrainer(get_preset("tiny", **small), data.num_classes)
+    off = GANTrainer(get_preset("tiny", g_mode_seeking=0.0, **small), data.num_classes)
     on.step(x, y)
     off.step(x, y)
     assert on.rng.bit_generator.state == off.rng.bit_generator.state
