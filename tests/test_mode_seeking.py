@@ -85,7 +85,8 @@ class Frozen:
 
 def g_gradients(data, weight):
     """G's parameter gradients after one train_step on paired labels, D frozen; and what it used."""
-    config = get_preset("tiny", dim_z=6, width=8, d_width=2, batch_size=6, dtype="float64", g_mode_seeking=0.0)
+    config = get_preset("tiny", dim_z=6, width=8, d_width=2, batch_size=6, dtype="float64",
+                        g_mode_seeking=0.0)
     G, D = build_models(config, data.num_classes, np.random.default_rng(0))
     rng = np.random.default_rng(1)
     x, y = data.images[:6].astype(np.float64), data.labels[:6]

@@ -26,6 +26,9 @@ def test_every_listed_setting_has_runs_and_every_run_a_setting():
     listed = [set(json.loads((HERE / f"{g}.json").read_text())) for g in groups]
     stems = {p.stem.rsplit("_s", 1)[0] for p in (HERE / "evaluations").glob("*/*.json")}
     assert stems == set().union(*listed)
+    defined = [name for g in groups for name, o in json.loads((HERE / f"{g}.json").read_text()).items()
+               if o is not None]
+    assert sorted(defined) == sorted(stems)  # each setting's options are given once, in one group
     for name in stems:  # a setting's runs sit in one folder only
         assert len({p.parent.name for p in (HERE / "evaluations").glob(f"*/{name}_s*.json")}) == 1, name
 

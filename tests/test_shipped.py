@@ -76,7 +76,7 @@ def test_shipped_generator_is_small_and_its_samples_are_recognised():
     assert np.all(np.isfinite(images)) and np.abs(images).max() <= 1
     motions = sampling.sample(G, labels[:3], seed=0)  # (3, 100, 25, 3)
     assert motions.shape == (3, 100, 25, 3) and np.all(np.isfinite(motions))
-    # data_samples/README.md records 0.656 of 250 samples per class recognised; on 20 per class the
+    # data_samples/README.md records 0.844 of 250 samples per class recognised; on 20 per class the
     # shipped classifier must still recognise at least half (chance is 1/C, 0.1).
     seen = classifier.adapt(images, G.codec.scaler)  # on the classifier's own scale
     predicted = np.argmax(classifier.logits(seen)[:, rows], axis=1)  # (20 C,)

@@ -46,7 +46,7 @@ def add_training_options(parser):
                         "(0: off, the paper; tiny: 0.99)")
     g.add_argument("--g-labels", action=argparse.BooleanOptionalAction, default=None,
                    help="the label planes in every generator block (the paper's further work, "
-                        "not its model; off in the paper preset)")
+                        "not its model; tiny: on, paper: off)")
     g.add_argument("--d-mbstd", type=int, metavar="GROUP",
                    help="give D a minibatch standard-deviation channel over groups of GROUP samples "
                         "(not in the paper; 0: off)")
@@ -54,10 +54,10 @@ def add_training_options(parser):
                    help="add W x the bone-stretch penalty (cm^2) to G's loss (not in the paper; 0: off)")
     g.add_argument("--d-mismatch", type=float, metavar="W",
                    help="D also learns to call real images with wrong labels fake, weight W "
-                        "(a matching-aware D; not in the paper; 0: off)")
+                        "(a matching-aware D; not in the paper; 0: off, the paper; tiny: 1)")
     g.add_argument("--g-mode-seeking", type=float, metavar="W",
                    help="ask G for each label twice and add W x the mode-seeking term (MSGAN) to its "
-                        "loss (not in the paper; 0: off)")
+                        "loss (not in the paper; 0: off, the paper; tiny: 0.1)")
     g.add_argument("--n-per-class", type=int, help="synthetic samples per action when no --data is given")
     g.add_argument("--evaluate-every", type=int, help="run the evaluation every N epochs (0: never)")
     parser.add_argument("--classifier", metavar="PATH.npz",

@@ -5,7 +5,9 @@
 
 Each `evaluations/FOLDER/SETTING_sSEED.json` is the `evaluation.json` that
 `minigan evaluate --checkpoint RUN` wrote for `minigan demo --seed SEED OPTIONS --out RUN`
-(OPTIONS: the SETTING's entry in a `GROUP.json`; setting names are unique over all groups).
+(OPTIONS: the SETTING's entry in a `GROUP.json`, relative to today's `tiny` preset; setting names
+are unique over all groups, and a group that repeats another's setting for comparison lists it
+with null options).
 """
 import json
 import pathlib
@@ -58,7 +60,7 @@ def table(settings, runs):
     return "\n".join(lines)
 
 
-GROUPS = ("final", "mismatch", "combinations", "screening")
+GROUPS = ("final", "before", "mismatch", "combinations", "seeking", "screening")
 
 
 def tables():
@@ -67,7 +69,10 @@ def tables():
     runs = {}
     for path in (HERE / "evaluations").glob("*/*.json"):
         runs.setdefault(path.stem.rsplit("_s", 1)[0], []).append(path)
-    return {group: table(json.loads((HERE / f"{group}.json").read_text()), runs) for group in GROUPS}
+    settings = {group: json.loads((HERE / f"{group}.json").read_text()) for group in GROUPS}
+    # A setting repeated from another group for comparison is listed with null options there.
+    options = {name: o for group in settings.values() for name, o in group.items() if o is not None}
+    return {group: table({name: options[name] for name in s}, runs) for group, s in settings.items()}
 
 
 def main():
