@@ -2,7 +2,8 @@
 
 The torch side is the twin of the same models (minigan.models.torch_twin) with the same weights,
 the same batch and the same update order: D on real, D on fake, Adam; then G through the updated
-D, Adam. Both in float32 with the same thread count.
+D, Adam. Both in float32 with the same thread count. The step is the paper's on both sides: a
+preset's extra loss terms (`d_mismatch`, `g_mode_seeking`) are not in it; its models are.
 """
 import numpy as np
 from common import median_ms
