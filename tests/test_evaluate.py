@@ -159,3 +159,31 @@ def test_evaluate_command(data, classifier, tmp_path, capsys):
                "--data", str(data_path), "--json", str(tmp_path / "x.json")])
     err = capsys.readouterr().err
     assert rc == 2 and "trained on actions [1, 2, 3]" in err and len(err.strip().splitlines()) == 1
+
+
+def test_evaluating_the_shipped_generator_writes_to_the_working_directory(data, classifier, tmp_path, capsys,
+                                                                           monkeypatch):
+    # The shipped generator's folder is the installed package's data: results go to ./evaluation.json.
+    from minigan.cli import main
+    from minigan.commands import evaluate as command
+    from minigan.train import GANTrainer, TrainConfig, codec_info, save_checkpoint
+
+    shipped = tmp_path / "package_data"  # stands in for the package's data_samples/
+    config = TrainConfig(preset="tiny", dim_z=8, width=8, d_width=4, batch_size=4, epochs=1)
+    save_checkpoint(shipped / "generator_tiny.npz", GANTrainer(config, data.num_classes).to_checkpoint(
+        codec_info(data)))
+    monkeypatch.setattr(command, "_shipped_folder", lambda: shipped.resolve())
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    args = ["evaluate", "--checkpoint", str(shipped / "generator_tiny.npz"), "--n-per-class", "4",
+            "--classifier", str(classifier.save(tmp_path / "clf.npz")),
+            "--data", str(data.save(tmp_path / "d.npz"))]
+    assert main(args) == 0, capsys.readouterr().err
+    assert "wrote evaluation.json" in capsys.readouterr().out
+    assert (work / "evaluation.json").is_file() and not (shipped / "evaluation.json").exists()
+    first = (work / "evaluation.json").read_text()
+    assert main(args) == 2  # a file of the user's is not replaced without --overwrite
+    assert "already exists: pass --overwrite" in capsys.readouterr().err
+    assert (work / "evaluation.json").read_text() == first
+    assert main(args + ["--overwrite"]) == 0

@@ -9,6 +9,7 @@ from minigan.commands._common import CLIError
 from minigan.data.dataset import PseudoImageDataset
 from minigan.evaluate import evaluate_generator, format_markdown, format_table
 from minigan.logs import read_eval_log
+from minigan.shipped import shipped_generator_path
 from minigan.train import TrainConfig, load_checkpoint, load_generator, load_training_data
 from minigan.train.checkpoint import checkpoint_path
 from minigan.viz import plot_fid_curves
@@ -27,7 +28,8 @@ def add_arguments(parser):
     parser.add_argument("--seed", type=int, default=0,
                         help="seed of the latent draws and the random pairs (default 0)")
     parser.add_argument("--json", metavar="OUT",
-                        help="where to write the results (default RUN/evaluation.json)")
+                        help="where to write the results (default RUN/evaluation.json; for the shipped "
+                             "generator, ./evaluation.json)")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing --json file")
     parser.add_argument("--plot", action="store_true",
                         help="also plot RUN/eval.jsonl's FID curves to RUN/fid_curves.png")
@@ -66,15 +68,31 @@ def _finite_or_none(obj):
     return obj
 
 
+def _shipped_folder():
+    try:
+        return shipped_generator_path().parent.resolve()
+    except FileNotFoundError:
+        return None
+
+
+def _default_output(run_dir):
+    """RUN/evaluation.json, replaced on every evaluation of the run; (path, may replace). The shipped
+    generator's folder is the package's data, not a run: its results go to the working directory,
+    where an existing file is kept unless --overwrite."""
+    if run_dir.resolve() == _shipped_folder():
+        return pathlib.Path("evaluation.json"), False
+    return run_dir / "evaluation.json", True
+
+
 def run(args):
     if args.n_per_class < 2:
         raise CLIError(f"--n-per-class must be at least 2 (FID needs a covariance), got {args.n_per_class}")
     ck = load_checkpoint(args.checkpoint)
     run_dir = checkpoint_path(args.checkpoint).parent
-    out = pathlib.Path(args.json) if args.json else run_dir / "evaluation.json"
+    out, replace = (pathlib.Path(args.json), False) if args.json else _default_output(run_dir)
     # Everything that can fail is checked before the minutes of sampling and feature extraction.
-    # The run's own RUN/evaluation.json is replaced; a file named with --json only with --overwrite.
-    _validate.output_file(out, "--json", overwrite=args.overwrite or not args.json)
+    # The run's own RUN/evaluation.json is replaced; any other file only with --overwrite.
+    _validate.output_file(out, "--json", overwrite=args.overwrite or replace)
     if args.plot:
         if not read_eval_log(run_dir / "eval.jsonl"):
             raise CLIError(f"no {run_dir / 'eval.jsonl'} to plot: train with --evaluate-every N")
