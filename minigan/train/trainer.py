@@ -6,7 +6,8 @@ Each step trains D, then G, on one batch of real pseudo-images `x` with their la
     Loss_G = BCE(D(G(z, y), y), 1)                          = -log D(G(z))
 
 `z ~ N(0, I)` is drawn fresh for every batch; the fake images are asked for the real batch's labels,
-so D sees real and fake images of the same classes. G runs forward once; D runs three times (real,
+so D sees real and fake images of the same classes (with `config.g_mode_seeking`, for the first
+half of them twice: `mode_seeking.paired_labels`). G runs forward once; D runs three times (real,
 fake, and fake again after its own update), each forward followed by its backward, because a module
 keeps the cache of one forward pass only.
 
