@@ -1,6 +1,7 @@
 """`d_mismatch`: D also learns that real images under wrong labels are fake (a matching-aware D)."""
 import numpy as np
 import pytest
+from frozen_optimiser import Frozen
 
 from minigan.data.prepare import prepare_synthetic
 from minigan.nn import BCELoss
@@ -12,20 +13,6 @@ from minigan.train.trainer import train_step
 @pytest.fixture(scope="module")
 def data():
     return prepare_synthetic(n_per_class=3, actions=(9, 24, 27, 35), progress=False)
-
-
-class Frozen:
-    """An optimiser that keeps the gradients for the test and moves nothing."""
-
-    def __init__(self, params):
-        self.params = list(params)
-
-    def zero_grad(self):
-        for p in self.params:
-            p.grad[...] = 0
-
-    def step(self):
-        pass
 
 
 def test_d_gradient_is_that_of_the_three_term_loss(data):

@@ -1,6 +1,7 @@
 """The mode-seeking term of G's loss: loops, finite differences, torch, and how the trainer asks for pairs."""
 import numpy as np
 import pytest
+from frozen_optimiser import Frozen
 
 from minigan.data.prepare import prepare_synthetic
 from minigan.nn import BCELoss, numerical_gradient
@@ -67,20 +68,6 @@ def test_paired_labels():
 @pytest.fixture(scope="module")
 def data():
     return prepare_synthetic(n_per_class=3, actions=(9, 24, 27, 35), progress=False)
-
-
-class Frozen:
-    """An optimiser that keeps the gradients for the test and moves nothing."""
-
-    def __init__(self, params):
-        self.params = list(params)
-
-    def zero_grad(self):
-        for p in self.params:
-            p.grad[...] = 0
-
-    def step(self):
-        pass
 
 
 def g_gradients(data, weight):
