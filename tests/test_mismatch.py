@@ -1,7 +1,7 @@
 """`d_mismatch`: D also learns that real images under wrong labels are fake (a matching-aware D)."""
 import numpy as np
 import pytest
-from frozen_optimiser import Frozen
+from step_checks import Frozen, check_parameter_grads
 
 from minigan.data.prepare import prepare_synthetic
 from minigan.nn import BCELoss
@@ -37,18 +37,8 @@ def test_d_gradient_is_that_of_the_three_term_loss(data):
         D.clear_cache()
         return float(value)
 
-    checked = 0
-    for name, p in D.named_parameters():
-        flat, grad = p.data.reshape(-1), p.grad.reshape(-1)
-        for i in rng.choice(flat.size, size=min(3, flat.size), replace=False):
-            old = flat[i]
-            flat[i] = old + 1e-6
-            up = loss()
-            flat[i] = old - 1e-6
-            down = loss()
-            flat[i] = old
-            np.testing.assert_allclose(grad[i], (up - down) / 2e-6, rtol=1e-5, atol=1e-9, err_msg=name)
-            checked += 1
+    grads = {name: p.grad for name, p in D.named_parameters()}
+    checked = check_parameter_grads(D, grads, loss, rng)
     assert checked >= 9 and any(np.any(p.grad) for p in D.parameters())
 
 

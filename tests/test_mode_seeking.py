@@ -1,7 +1,7 @@
 """The mode-seeking term of G's loss: loops, finite differences, torch, and how the trainer asks for pairs."""
 import numpy as np
 import pytest
-from frozen_optimiser import Frozen
+from step_checks import Frozen, check_parameter_grads
 
 from minigan.data.prepare import prepare_synthetic
 from minigan.nn import BCELoss, numerical_gradient
@@ -94,20 +94,7 @@ def test_g_step_scores_the_fakes_under_the_paired_labels(data):
         D.clear_cache()
         return float(value)
 
-    rng = np.random.default_rng(2)
-    checked = 0
-    for name, p in G.named_parameters():
-        flat = p.data.reshape(-1)
-        for i in rng.choice(flat.size, size=min(3, flat.size), replace=False):
-            old = flat[i]
-            flat[i] = old + 1e-6
-            up = loss()
-            flat[i] = old - 1e-6
-            down = loss()
-            flat[i] = old
-            np.testing.assert_allclose(grads[name].reshape(-1)[i], (up - down) / 2e-6, rtol=1e-5, atol=1e-9,
-                                       err_msg=name)
-            checked += 1
+    checked = check_parameter_grads(G, grads, loss, np.random.default_rng(2))
     assert checked >= 9
 
 
