@@ -78,12 +78,16 @@ def bench_layer(torch, name, args, kwargs, shape, repeats):
             theirs(tx)
 
     # The four timings take turns, one call each per round, so that a burst of load on the shared
-    # machine hits minigan and torch alike instead of skewing one side's median.
+    # machine hits minigan and torch alike instead of skewing one side's median. The order flips
+    # every round: a call that follows the other side's call on the same input finds it in cache
+    # (measured: LeakyReLU's forward up to 2x faster), and neither side should always be second.
+    calls = [(0, lambda: ours(x), None), (1, torch_fwd, None),
+             (2, lambda: ours.backward(dy), lambda: ours(x)),
+             (3, lambda: state["y"].backward(tdy), torch_setup)]
+    flipped = [calls[1], calls[0], calls[3], calls[2]]
     rounds = [[], [], [], []]
     for r in range(repeats + 2):
-        for i, (fn, setup) in enumerate([(lambda: ours(x), None), (torch_fwd, None),
-                                         (lambda: ours.backward(dy), lambda: ours(x)),
-                                         (lambda: state["y"].backward(tdy), torch_setup)]):
+        for i, fn, setup in (flipped if r % 2 else calls):
             ms = median_ms(fn, repeats=1, warmup=0, setup=setup)
             if r >= 2:  # the first two rounds warm up caches and allocators
                 rounds[i].append(ms)

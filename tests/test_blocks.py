@@ -55,3 +55,27 @@ def test_a_forked_child_makes_its_own_pool(monkeypatch):
         os._exit(0 if ok else 1)
     _, status = os.waitpid(pid, 0)
     assert os.waitstatus_to_exitcode(status) == 0
+
+
+@pytest.mark.parametrize("threads", [1, 2, 3, 5])
+def test_results_come_back_in_block_order(monkeypatch, threads):
+    monkeypatch.setattr(_blocks, "_MIN_PARALLEL_BYTES", 0)
+    monkeypatch.setattr(_blocks, "THREADS", threads)
+    monkeypatch.setattr(_blocks, "_pool", None)
+    x = np.zeros((37, 50000), dtype=np.float32)  # 200 KB a sample: 19 blocks of partial sums
+    expected = _blocks.block_ranges(len(x), x[:1].nbytes, _blocks.SUM_BLOCK_BYTES)
+    assert len(expected) > threads
+    assert _blocks.over_samples(lambda i0, i1: (i0, i1), x, _blocks.SUM_BLOCK_BYTES) == expected
+
+
+@pytest.mark.parametrize("block_bytes", [1 << 16, 1 << 19, 1 << 23])
+def test_results_do_not_depend_on_the_block_size_of_the_passes(monkeypatch, block_bytes):
+    # Only partial sums fix an order of addition, and they keep SUM_BLOCK_BYTES: retuning the
+    # element-wise passes' blocks must leave every number of every run as it was.
+    monkeypatch.setattr(_blocks, "_MIN_PARALLEL_BYTES", 0)
+    monkeypatch.setattr(_blocks, "THREADS", 2)
+    monkeypatch.setattr(_blocks, "_pool", None)
+    reference = _step(np.random.default_rng(0))
+    monkeypatch.setattr(_blocks, "_BLOCK_BYTES", block_bytes)
+    for a, b in zip(reference, _step(np.random.default_rng(0))):
+        np.testing.assert_array_equal(a, b)

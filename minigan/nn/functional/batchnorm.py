@@ -20,7 +20,7 @@ weight * dweight, the kernel reuses the parameter gradients it computes anyway.
 """
 import numpy as np
 
-from ._blocks import over_samples
+from ._blocks import SUM_BLOCK_BYTES, over_samples
 from ._util import _check_4d
 
 # Inside, every pass sees the batch as (N, C*H*W), one row per sample, and every per-channel vector
@@ -81,7 +81,8 @@ def batchnorm2d_forward(x, weight, bias, running_mean, running_var, training, mo
         )
     x2 = _flat(x)  # (N, C*H*W)
     if use_batch:
-        mean = sum(over_samples(lambda i0, i1: _sum_per_channel(x2[i0:i1], C), x)) / M  # (C,)
+        parts = over_samples(lambda i0, i1: _sum_per_channel(x2[i0:i1], C), x, SUM_BLOCK_BYTES)
+        mean = sum(parts) / M  # (C,)
     else:
         mean = running_mean  # (C,)
     mean_row = _row(mean, H * W)  # (C*H*W,)
@@ -96,7 +97,7 @@ def batchnorm2d_forward(x, weight, bias, running_mean, running_var, training, mo
         if use_batch:
             return _dot_per_channel(out2[i0:i1], out2[i0:i1], C)  # (C,)
 
-    parts = over_samples(centre, x)
+    parts = over_samples(centre, x, SUM_BLOCK_BYTES)
     var = sum(parts) / M if use_batch else running_var  # (C,) biased: this is what normalises
     inv_std = 1.0 / np.sqrt(var + eps)  # (C,)
     # out = weight * xhat + bias straight from xc with the combined scale: one pass over the batch
@@ -142,7 +143,7 @@ def batchnorm2d_backward(dout, cache):
         np.subtract(x2[i0:i1], mean_row, out=dx2[i0:i1])
         return _dot_per_channel(dout2[i0:i1], dx2[i0:i1], C), _sum_per_channel(dout2[i0:i1], C)  # (C,) x 2
 
-    parts = over_samples(centre, dout)
+    parts = over_samples(centre, dout, SUM_BLOCK_BYTES)
     dweight = sum(p[0] for p in parts) * inv_std  # (C,) sum(dout * xhat), xhat = xc * inv_std
     dbias = sum(p[1] for p in parts)  # (C,)
     scale_row = _row(scale, H * W)  # (C*H*W,)
