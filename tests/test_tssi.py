@@ -110,6 +110,22 @@ def test_centre_puts_the_first_root_at_the_origin(rng):
     np.testing.assert_allclose(out - out[:, :1, :1], seq - seq[:, :1, :1], atol=1e-12)  # motion unchanged
 
 
+@pytest.mark.parametrize("shape", [(40, 25, 3), (2, 64, 64, 3), (7, 64, 3)])
+def test_fast_centre_fit_and_scaling_equal_their_plain_numpy_definitions(rng, shape):
+    # centre, Scaler.fit and scale_images run on long rows or in chunks for speed; the values must be
+    # exactly those of the one-line definitions, or a prepared dataset would change.
+    seq = rng.normal(size=(3, 11, 25, 3)).astype(np.float32)
+    np.testing.assert_array_equal(tssi.centre(seq), seq - seq[..., :1, :1, :])
+    np.testing.assert_array_equal(tssi.centre(seq[0]), seq[0] - seq[0, :1, :1, :])
+    x = rng.normal(size=shape).astype(np.float32)
+    sc = tssi.Scaler().fit(x)
+    np.testing.assert_array_equal(sc.data_min, x.reshape(-1, 3).min(axis=0))
+    np.testing.assert_array_equal(sc.data_max, x.reshape(-1, 3).max(axis=0))
+    img = rng.normal(size=(130, 4, 5, 3)).astype(np.float32) * 2  # more than one chunk, some clipped
+    expected = np.clip(sc.transform(img), -1.0, 1.0).transpose(0, 3, 1, 2)
+    np.testing.assert_array_equal(tssi.scale_images(img, sc), expected)
+
+
 def test_encode_pipeline_and_range(rng):
     seqs = [random_walk(rng, t).astype(np.float32) for t in (80, 120, 80)]
     sc = tssi.Scaler().fit(tssi.resample_many(seqs))

@@ -54,11 +54,11 @@ def prepare_sequences(sequences, actions, source, seed=0, test_fraction=0.2, ord
     seqs = np.empty((len(sequences), tssi.FRAMES, 25, 3), dtype=np.float32)
     bar = tqdm(total=2 * len(sequences), desc=f"preparing {source}", unit="seq", disable=not progress)
     for s in range(0, len(sequences), CHUNK):
-        seqs[s:s + CHUNK] = tssi.resample_many(sequences[s:s + CHUNK])
-        bar.update(len(seqs[s:s + CHUNK]))
+        chunk = tssi.resample_many(sequences[s:s + CHUNK])  # (n, 100, 25, 3)
+        # Centred chunk by chunk (each sequence on its own first frame): no full-size temporary.
+        seqs[s:s + CHUNK] = tssi.centre(chunk) if centre else chunk
+        bar.update(len(chunk))
     _check_finite(seqs, source, "sequence")
-    if centre:
-        seqs = tssi.centre(seqs)
     images = np.empty((len(seqs), tssi.SIZE, tssi.SIZE, 3), dtype=np.float32)  # (N, 64, 64, 3) metres
     for s in range(0, len(seqs), CHUNK):
         images[s:s + CHUNK] = tssi.pseudo_images(seqs[s:s + CHUNK], order)
