@@ -21,7 +21,8 @@ from minigan.skeleton import BONES, NUM_JOINTS, action_name
 LEFT = frozenset([4, 5, 6, 7, 21, 22, 12, 13, 14, 15])
 RIGHT = frozenset([8, 9, 10, 11, 23, 24, 16, 17, 18, 19])
 COLOURS = {"left": "tab:red", "right": "tab:blue", "trunk": "0.25"}
-# The camera of the 3D pose strips and of the GIFs (degrees): a front view turned a little.
+# The camera of the pose strips and of the GIFs (degrees): a front view turned a little, as
+# matplotlib's `view_init(elev, azim)` would show it (`_screen` projects onto it).
 VIEW_ELEV, VIEW_AZIM = 10.0, -80.0
 
 
@@ -57,33 +58,31 @@ def _strip_frames(seq, n_poses):
     return np.linspace(0, len(seq) - 1, min(n_poses, len(seq))).round().astype(int)
 
 
-def _draw_pose_3d(ax, pose, centre, half):
-    """One `(25, 3)` pose on a 3D axes: a cube of half-width `half` metres around `centre`, y up."""
-    for child, parent in BONES:
-        xs, ys, zs = pose[[child, parent]].T
-        # Matplotlib draws its third axis upwards: plot (x, z, y) so that the body's y is up.
-        ax.plot(xs, zs, ys, color=COLOURS[_side(int(child))], lw=1.5)
-    ax.scatter(pose[:, 0], pose[:, 2], pose[:, 1], s=2, color="k", depthshade=False)
+def _draw_pose(ax, screen, centre, half):
+    """One pose on a 2D axes, seen from the strips' camera: `screen` (25, 2) from `_screen`, in a
+    square of half-width `half` around `centre` (2,). A 3D axes per pose drew the same picture ~3x
+    slower (24 poses a strip, 10 strips a demo)."""
+    bones = np.asarray(BONES)  # (24, 2) child, parent
+    ax.add_collection(LineCollection(screen[bones], colors=_bone_colours(), linewidths=1.5))  # (24, 2, 2)
+    ax.scatter(screen[:, 0], screen[:, 1], s=2, color="k", zorder=3)
     ax.set_xlim(centre[0] - half, centre[0] + half)
-    ax.set_ylim(centre[2] - half, centre[2] + half)
-    ax.set_zlim(centre[1] - half, centre[1] + half)
-    ax.set_box_aspect((1, 1, 1), zoom=1.8)  # equal metres on every axis; zoom trims the 3D margin
-    ax.set_proj_type("ortho")
-    ax.view_init(elev=VIEW_ELEV, azim=VIEW_AZIM)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_aspect("equal")
     ax.set_axis_off()
 
 
 def _draw_strip(fig, seq, n_poses, title):
-    """`n_poses` evenly spaced frames, one 3D axes each, all at the same scale, in one row of `fig`."""
+    """`n_poses` evenly spaced frames, one axes each, all at the same scale, in one row of `fig`."""
     frames = _strip_frames(seq, n_poses)
-    poses = seq[frames]  # (P, 25, 3)
-    # Each pose is framed around its own root in x and z (so a walk stays in view) and shares y.
-    centres = poses.mean(axis=1)  # (P, 3)
-    centres[:, 1] = (poses[..., 1].min() + poses[..., 1].max()) / 2
-    half = max(np.abs(poses - centres[:, None, :]).max(), 0.1) * 1.05
-    axes = [fig.add_subplot(1, len(frames), i + 1, projection="3d") for i in range(len(frames))]
-    for ax, pose, c, t in zip(axes, poses, centres, frames):
-        _draw_pose_3d(ax, pose, c, half)
+    screen = _screen(seq[frames])  # (P, 25, 2)
+    # Each pose is framed around its own middle across the screen (so a walk stays in view) and
+    # shares the vertical centre, so that a jump is seen going up.
+    centres = screen.mean(axis=1)  # (P, 2)
+    centres[:, 1] = (screen[..., 1].min() + screen[..., 1].max()) / 2
+    half = max(np.abs(screen - centres[:, None, :]).max(), 0.1) * 1.05
+    axes = [fig.add_subplot(1, len(frames), i + 1) for i in range(len(frames))]
+    for ax, pose, c, t in zip(axes, screen, centres, frames):
+        _draw_pose(ax, pose, c, half)
         ax.set_title(f"t={t}", fontsize=7, y=1.0)
     fig.subplots_adjust(left=0, right=1, bottom=0, top=0.85, wspace=0)
     if title is not None:
@@ -110,10 +109,11 @@ def _draw_strip_2d(ax, seq, n_poses, title):
 
 
 def plot_pose_strip(seq, n_poses=8, ax_or_fig=None, title=None, path=None):
-    """A `(T, 25, 3)` sequence as a strip of `n_poses` 3D poses, left limbs red, right limbs blue.
+    """A `(T, 25, 3)` sequence as a strip of `n_poses` poses seen from the camera (`VIEW_ELEV`,
+    `VIEW_AZIM`), left limbs red, right limbs blue.
 
-    `ax_or_fig`: None for a new figure, a Figure or SubFigure to fill with one 3D axes per pose, or a
-    2D Axes to draw the strip into as a front view.
+    `ax_or_fig`: None for a new figure, a Figure or SubFigure to fill with one axes per pose, or an
+    Axes to draw the whole strip into as a front view (the sample grids do).
     """
     seq = _check_seq(seq, "plot_pose_strip")
     if n_poses < 1:
@@ -149,22 +149,22 @@ def plot_pose_strips(seqs, titles=None, n_poses=8, path=None):
 def _screen(points, elev=VIEW_ELEV, azim=VIEW_AZIM):
     """`(..., 3)` body coordinates (y up) -> `(..., 2)` screen coordinates of an orthographic camera.
 
-    The camera of the 3D strips (`view_init(elev, azim)` on axes that plot (x, z, y)): its right
+    matplotlib's camera `view_init(elev, azim)` on 3D axes that plot (x, z, y), the y up: its right
     vector is (-sin azim, cos azim, 0) and its up vector (-sin elev cos azim, -sin elev sin azim,
     cos elev) in those plot coordinates. Drawing the projection on 2D axes looks the same and is
-    several times faster than a 3D axes per frame.
+    several times faster than a 3D axes per pose or frame (the strips and the GIFs both do).
     """
     e, a = np.radians(elev), np.radians(azim)
     right = np.array([-np.sin(a), np.cos(a), 0.0])
     up = np.array([-np.sin(e) * np.cos(a), -np.sin(e) * np.sin(a), np.cos(e)])
-    plot_xyz = points[..., [0, 2, 1]]  # (..., 3) as the 3D axes plot them: x, z, y
+    plot_xyz = points[..., [0, 2, 1]]  # (..., 3) as 3D axes would plot them: x, z, y
     return np.stack([plot_xyz @ right, plot_xyz @ up], axis=-1)  # (..., 2)
 
 
 def save_pose_gif(seq, path, fps=15, title=None):
     """An animated GIF of the sequence, one frame per time step (matplotlib's PillowWriter).
 
-    Seen from the 3D strips' camera, projected onto 2D axes: one collection of bones whose
+    Seen from the strips' camera (`_screen`): one collection of bones whose
     segments change per frame.
     """
     seq = _check_seq(seq, "save_pose_gif")
