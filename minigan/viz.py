@@ -8,10 +8,10 @@ Figure (a notebook shows it) and writes it when given `path`.
 import pathlib
 
 import numpy as np
-from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure, SubFigure
+from PIL import Image
 
 from minigan.logs import read_eval_log, read_loss_log, smooth
 from minigan.sampling import generate_images, interpolate_latent
@@ -162,15 +162,18 @@ def _screen(points, elev=VIEW_ELEV, azim=VIEW_AZIM):
 
 
 def save_pose_gif(seq, path, fps=15, title=None):
-    """An animated GIF of the sequence, one frame per time step (matplotlib's PillowWriter).
+    """An animated GIF of the sequence, one frame per time step, 180 x 180 pixels.
 
-    Seen from the strips' camera (`_screen`): one collection of bones whose
-    segments change per frame.
+    Seen from the strips' camera (`_screen`): one collection of bones whose segments change per
+    frame. The frames are written with Pillow (which matplotlib itself depends on), all in the first
+    frame's colours: they only move the same lines, and matplotlib's PillowWriter, which chooses a
+    palette for every frame, took 3x as long.
     """
     seq = _check_seq(seq, "save_pose_gif")
     screen = _screen(seq)  # (T, 25, 2)
     bones = np.asarray(BONES)  # (24, 2) child, parent
     fig = _new_figure((3.0, 3.0))
+    fig.set_dpi(60)  # (180, 180) pixels
     ax = fig.add_subplot()
     lo, hi = screen.reshape(-1, 2).min(axis=0), screen.reshape(-1, 2).max(axis=0)
     mid, half = (lo + hi) / 2, max(np.max(hi - lo) / 2, 0.1) * 1.1
@@ -183,11 +186,16 @@ def save_pose_gif(seq, path, fps=15, title=None):
     if title:  # a figure text: an axes title re-measures the (hidden) tick labels on every frame
         fig.text(0.5, 0.97, title, ha="center", va="top", fontsize=9)
 
-    def draw(t):
+    frames = []
+    for t in range(len(seq)):
         lines.set_segments(screen[t, bones])  # (24, 2 ends, 2)
-        return (lines,)
-
-    FuncAnimation(fig, draw, frames=len(seq), blit=False).save(path, writer=PillowWriter(fps=fps), dpi=60)
+        fig.canvas.draw()
+        frame = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])  # (180, 180, 3) RGB
+        # The first frame picks the palette as Pillow does for RGBA frames (anti-aliased edges
+        # included); the rest map onto it.
+        frames.append(frame.quantize(method=Image.Quantize.FASTOCTREE) if t == 0 else
+                      frame.quantize(palette=frames[0], dither=Image.Dither.NONE))
+    frames[0].save(path, format="GIF", save_all=True, append_images=frames[1:], duration=1000 / fps, loop=0)
     return fig
 
 
