@@ -60,7 +60,7 @@ def table(settings, runs):
     return "\n".join(lines)
 
 
-GROUPS = ("final", "before", "mismatch", "combinations", "seeking", "screening")
+GROUPS = ("final", "before", "mismatch", "combinations", "seeking", "balance", "screening")
 
 
 def tables():
