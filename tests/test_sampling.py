@@ -135,7 +135,7 @@ def test_interpolation_default_base_depends_on_seed_only(generator):
 
 
 def test_plot_latent_interpolation_draws_one_strip_per_value(generator):
-    """The real figure: one row per value, titled with z[dim], n_poses 3D axes in each row."""
+    """The real figure: one row per value, titled with z[dim], n_poses axes in each row."""
     values = [-1, 0, 1]
     fig = viz.plot_latent_interpolation(generator, 1, dim=0, values=values, codec=StandInCodec(), n_poses=2)
     rows = fig.subfigs
@@ -144,8 +144,9 @@ def test_plot_latent_interpolation_draws_one_strip_per_value(generator):
     # Each row draws its own sequence of `interpolate_latent`: the first bone of the first pose.
     seqs = interpolate_latent(generator, 1, dim=0, values=values, codec=StandInCodec())
     child, parent = BONES[0]
-    for row, seq in zip(rows, seqs):
-        np.testing.assert_array_equal(row.axes[0].lines[0].get_data_3d()[0], seq[0, [child, parent], 0])
+    for row, seq in zip(rows, seqs):  # bone 0 of pose 0, as the strips' camera sees it
+        np.testing.assert_allclose(row.axes[0].collections[0].get_segments()[0],
+                                   viz._screen(seq[0])[[child, parent]], rtol=1e-12)
     assert not np.array_equal(seqs[0], seqs[2])
     with pytest.raises(TypeError, match="frames"):  # only plot_pose_strips' own arguments pass through
         viz.plot_latent_interpolation(generator, 1, dim=0, codec=StandInCodec(), frames=4)
