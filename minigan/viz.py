@@ -60,8 +60,8 @@ def _strip_frames(seq, n_poses):
 
 def _draw_pose(ax, screen, centre, half):
     """One pose on a 2D axes, seen from the strips' camera: `screen` (25, 2) from `_screen`, in a
-    square of half-width `half` around `centre` (2,). A 3D axes per pose drew the same picture ~3x
-    slower (24 poses a strip, 10 strips a demo)."""
+    square of half-width `half` around `centre` (2,). A 3D axes per pose drew the same picture 3.8x
+    slower (a demo draws 10 figures of 24 poses)."""
     bones = np.asarray(BONES)  # (24, 2) child, parent
     ax.add_collection(LineCollection(screen[bones], colors=_bone_colours(), linewidths=1.5))  # (24, 2, 2)
     ax.scatter(screen[:, 0], screen[:, 1], s=2, color="k", zorder=3)

@@ -17,8 +17,9 @@ slower). MINIGAN_BLOCK_THREADS sets the pool's size (default: the usable cores, 
 import os
 from concurrent.futures import ThreadPoolExecutor
 
-# Element-wise passes: 2 MB blocks (a core's L2 here) measured fastest, ahead of 0.5 and 1 MB, on the
-# tiny preset's step (-8%) and on BatchNorm2d; the temporaries then live in the large shared cache.
+# Element-wise passes: 2 MB blocks (a core's L2 here). With one task per thread they made the tiny
+# preset's step 3-5% faster than 512 KB blocks, a task each (measured alternating in one process),
+# and batch norm's forward up to 1.7x; the temporaries then live in the large shared cache.
 _BLOCK_BYTES = 1 << 21
 # Blocks of partial sums (batch norm's statistics and gradients): the size they were always summed
 # in, so that every run gives the numbers it gave before the element-wise blocks were retuned.
