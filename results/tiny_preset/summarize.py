@@ -60,7 +60,7 @@ def table(settings, runs):
     return "\n".join(lines)
 
 
-GROUPS = ("final", "before", "mismatch", "combinations", "seeking", "balance", "screening")
+GROUPS = ("final", "before", "mismatch", "combinations", "seeking", "balance", "settings", "screening")
 
 
 def tables():
