@@ -1,0 +1,37 @@
+"""The benchmark scripts run: BENCHMARKS.md is only as true as the code that writes it, and nothing
+else imports `benchmarks/`. Small shapes, one repeat: this checks that they run, not how fast."""
+import importlib
+import math
+import pathlib
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))  # the scripts import each other by module name
+bench_layers = importlib.import_module("bench_layers")
+bench_train = importlib.import_module("bench_train")
+
+
+def _positive_times(times):
+    return all(math.isfinite(t) and t > 0 for t in times)
+
+
+def test_every_layer_case_builds_the_same_module_on_both_sides(torch):
+    for label, name, args, kwargs, _ in bench_layers.CASES:
+        ours, theirs = bench_layers._pair(torch, name, args, kwargs)
+        assert type(ours).__name__ == type(theirs).__name__ == name, label
+        assert set(ours.state_dict()) == set(theirs.state_dict()), label
+
+
+@pytest.mark.parametrize("name, args, shape", [("LeakyReLU", (0.2,), (2, 3, 8, 8)),
+                                               ("BatchNorm2d", (3,), (4, 3, 8, 8)),
+                                               ("Conv2d", (3, 4, 3), (2, 3, 8, 8))])
+def test_bench_layer_times_both_sides_forward_and_backward(torch, name, args, shape):
+    times = bench_layers.bench_layer(torch, name, args, {}, shape, repeats=2)
+    assert len(times) == 4 and _positive_times(times)
+
+
+def test_bench_preset_times_one_step_on_both_sides(torch):
+    times = bench_train.bench_preset(torch, "tiny", 1, batch=4, num_classes=3, width=8, d_width=2, dim_z=4)
+    assert len(times) == 2 and _positive_times(times)
