@@ -35,6 +35,17 @@ def _bone_colours():
     return [COLOURS[_side(int(child))] for child, _ in BONES]
 
 
+_BONE_ENDS = np.asarray(BONES)  # (24, 2) child, parent
+
+
+def _bone_lines(poses, linewidth):
+    """Every bone of `poses` (..., 25, 2) as one LineCollection, coloured by side: one artist for
+    all of them, where one Line2D per bone (1,440 in a sample grid) took most of a figure's time."""
+    segments = poses[..., _BONE_ENDS, :].reshape(-1, 2, 2)  # (poses * 24, 2 ends, 2)
+    colours = _bone_colours() * (len(segments) // len(BONES))
+    return LineCollection(segments, colors=colours, linewidths=linewidth)
+
+
 def _new_figure(figsize):
     fig = Figure(figsize=figsize)
     FigureCanvasAgg(fig)  # attach a canvas so the figure can be drawn and saved headless
@@ -62,8 +73,7 @@ def _draw_pose(ax, screen, centre, half):
     """One pose on a 2D axes, seen from the strips' camera: `screen` (25, 2) from `_screen`, in a
     square of half-width `half` around `centre` (2,). A 3D axes per pose drew the same picture 3.8x
     slower (a demo draws 10 figures of 24 poses)."""
-    bones = np.asarray(BONES)  # (24, 2) child, parent
-    ax.add_collection(LineCollection(screen[bones], colors=_bone_colours(), linewidths=1.5))  # (24, 2, 2)
+    ax.add_collection(_bone_lines(screen, 1.5))
     ax.scatter(screen[:, 0], screen[:, 1], s=2, color="k", zorder=3)
     ax.set_xlim(centre[0] - half, centre[0] + half)
     ax.set_ylim(centre[1] - half, centre[1] + half)
@@ -95,12 +105,7 @@ def _draw_strip_2d(ax, seq, n_poses, title):
     poses = seq[frames][..., :2] - seq[frames, :1, :2] * np.array([1.0, 0.0])  # (P, 25, 2)
     step = np.ptp(poses[..., 0]) + 0.3
     poses = poses + np.arange(len(poses))[:, None, None] * np.array([step, 0.0])  # side by side
-    bones = np.asarray(BONES)  # (24, 2) child, parent
-    segments = poses[:, bones].reshape(-1, 2, 2)  # (P * 24, 2 ends, xy)
-    colours = _bone_colours() * len(poses)
-    # One collection for all bones: a grid draws 10 strips every few epochs, and one Line2D per
-    # bone (1,440 artists) took most of its time.
-    ax.add_collection(LineCollection(segments, colors=colours, linewidths=1.5))
+    ax.add_collection(_bone_lines(poses, 1.5))  # P * 24 bones
     ax.autoscale_view()
     ax.set_aspect("equal")
     ax.set_axis_off()
@@ -171,7 +176,6 @@ def save_pose_gif(seq, path, fps=15, title=None):
     """
     seq = _check_seq(seq, "save_pose_gif")
     screen = _screen(seq)  # (T, 25, 2)
-    bones = np.asarray(BONES)  # (24, 2) child, parent
     fig = _new_figure((3.0, 3.0))
     fig.set_dpi(60)  # (180, 180) pixels
     ax = fig.add_subplot()
@@ -181,14 +185,13 @@ def save_pose_gif(seq, path, fps=15, title=None):
     ax.set_ylim(mid[1] - half, mid[1] + half)
     ax.set_aspect("equal")
     ax.set_axis_off()
-    colours = _bone_colours()
-    lines = ax.add_collection(LineCollection(screen[0, bones], colors=colours, linewidths=2))  # (24, 2, 2)
+    lines = ax.add_collection(_bone_lines(screen[0], 2))
     if title:  # a figure text: an axes title re-measures the (hidden) tick labels on every frame
         fig.text(0.5, 0.97, title, ha="center", va="top", fontsize=9)
 
     frames = []
     for t in range(len(seq)):
-        lines.set_segments(screen[t, bones])  # (24, 2 ends, 2)
+        lines.set_segments(screen[t, _BONE_ENDS])  # (24, 2 ends, 2)
         fig.canvas.draw()
         frame = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])  # (180, 180, 3) RGB
         # The first frame picks the palette as Pillow does for RGBA frames (anti-aliased edges
