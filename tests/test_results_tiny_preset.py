@@ -3,6 +3,8 @@ import importlib.util
 import json
 import pathlib
 
+import numpy as np
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 HERE = ROOT / "results" / "tiny_preset"
 
@@ -51,3 +53,30 @@ def test_the_noise_free_reference_is_what_its_script_measures():
     # Most of the data's bone stretch and a third of its joint speed is the sensor's.
     assert recorded["noise removed"]["bone_std_cm"] < 0.5 * recorded["with noise"]["bone_std_cm"]
     assert recorded["noise removed"]["mean_mps"] < 0.8 * recorded["with noise"]["mean_mps"]
+
+
+def test_the_confusion_matrix_holds_evaluates_per_class_accuracy(monkeypatch):
+    """confusion.py classifies the samples `minigan evaluate` does: its diagonal is evaluate's accuracy
+    (on the shipped generator, whose classes are neither all right nor all wrong)."""
+    from minigan.classifier import Classifier, shipped_classifier_path
+    from minigan.evaluate import evaluate_generator
+    from minigan.shipped import shipped_generator_path
+    from minigan.train import TrainConfig, load_checkpoint, load_generator, load_training_data
+
+    monkeypatch.syspath_prepend(str(HERE))  # confusion.py imports summarize.py from beside it
+    spec = importlib.util.spec_from_file_location("confusion", HERE / "confusion.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    run = shipped_generator_path()
+    data = load_training_data(TrainConfig.from_dict(load_checkpoint(run).config), progress=False)
+    entry = module.confusion(run, n_per_class=20, data=data)
+    counts = np.array(entry["counts"])  # (C, C)
+    assert counts.shape == (data.num_classes,) * 2 and (counts.sum(axis=1) == 20).all()
+    assert entry["classes"] == list(data.class_names) and entry["seed"] == 0
+    result = evaluate_generator(load_generator(run), data, Classifier.load(shipped_classifier_path()),
+                                n_per_class=20)
+    per_class = result["generated"]["accuracy"]["per_class"]
+    assert 0 < min(per_class) < 1  # a matrix with off-diagonal entries: the test can tell samples apart
+    np.testing.assert_allclose(np.diag(counts) / 20, per_class)
+    table = _script().confusion_table(entry)
+    assert table.count("\n") == data.num_classes + 1 and "recognised as" in table

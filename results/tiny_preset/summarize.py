@@ -1,6 +1,7 @@
 """results/tiny_preset/README.md, written from the evaluation files of the measured runs.
 
     python results/tiny_preset/noise_free.py           # rewrites noise_free.json (the data without noise)
+    python results/tiny_preset/confusion.py RUN ...    # rewrites confusion.json (which class becomes which)
     python results/tiny_preset/summarize.py            # rewrites README.md beside this file
 
 Each `evaluations/FOLDER/SETTING_sSEED.json` is the `evaluation.json` that
@@ -72,7 +73,26 @@ def tables():
     settings = {group: json.loads((HERE / f"{group}.json").read_text()) for group in GROUPS}
     # A setting repeated from another group for comparison is listed with null options there.
     options = {name: o for group in settings.values() for name, o in group.items() if o is not None}
-    return {group: table({name: options[name] for name in s}, runs) for group, s in settings.items()}
+    out = {group: table({name: options[name] for name in s}, runs) for group, s in settings.items()}
+    out["confusion"] = confusion_tables()
+    return out
+
+
+def confusion_table(entry):
+    """One run's matrix of `confusion.json` as a markdown table: rows generated as, columns recognised
+    as; the largest entry of each row in bold."""
+    short = [name.split(" (")[0] for name in entry["classes"]]
+    lines = ["| generated as \\ recognised as | " + " | ".join(short) + " |",
+             "|---|" + "---|" * len(short)]
+    for name, row in zip(short, entry["counts"]):
+        lines.append(f"| {name} | " + " | ".join(f"**{v}**" if v == max(row) else str(v) for v in row) + " |")
+    return "\n".join(lines)
+
+
+def confusion_tables():
+    """Every run of `confusion.json` (written by `confusion.py`), each table under its RUN."""
+    entries = json.loads((HERE / "confusion.json").read_text())
+    return "\n\n".join(f"`{e['run']}` (seed {e['seed']}):\n\n{confusion_table(e)}" for e in entries)
 
 
 def main():
