@@ -4,6 +4,7 @@ import json
 import pathlib
 
 import numpy as np
+import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 HERE = ROOT / "results" / "tiny_preset"
@@ -55,20 +56,28 @@ def test_the_noise_free_reference_is_what_its_script_measures():
     assert recorded["noise removed"]["mean_mps"] < 0.8 * recorded["with noise"]["mean_mps"]
 
 
-def test_the_confusion_matrix_holds_evaluates_per_class_accuracy(monkeypatch):
+@pytest.fixture(scope="module")
+def shipped():
+    """(the shipped generator's path, its training data): the run both result scripts are tested on."""
+    from minigan.shipped import shipped_generator_path
+    from minigan.train import TrainConfig, load_checkpoint, load_training_data
+
+    run = shipped_generator_path()
+    return run, load_training_data(TrainConfig.from_dict(load_checkpoint(run).config), progress=False)
+
+
+def test_the_confusion_matrix_holds_evaluates_per_class_accuracy(shipped, monkeypatch):
     """confusion.py classifies the samples `minigan evaluate` does: its diagonal is evaluate's accuracy
     (on the shipped generator, whose classes are neither all right nor all wrong)."""
     from minigan.classifier import Classifier, shipped_classifier_path
     from minigan.evaluate import evaluate_generator
-    from minigan.shipped import shipped_generator_path
-    from minigan.train import TrainConfig, load_checkpoint, load_generator, load_training_data
+    from minigan.train import load_generator
 
     monkeypatch.syspath_prepend(str(HERE))  # confusion.py imports summarize.py from beside it
     spec = importlib.util.spec_from_file_location("confusion", HERE / "confusion.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    run = shipped_generator_path()
-    data = load_training_data(TrainConfig.from_dict(load_checkpoint(run).config), progress=False)
+    run, data = shipped
     entry = module.confusion(run, n_per_class=20, data=data)
     counts = np.array(entry["counts"])  # (C, C)
     assert counts.shape == (data.num_classes,) * 2 and (counts.sum(axis=1) == 20).all()
@@ -80,3 +89,27 @@ def test_the_confusion_matrix_holds_evaluates_per_class_accuracy(monkeypatch):
     np.testing.assert_allclose(np.diag(counts) / 20, per_class)
     table = _script().confusion_table(entry)
     assert table.count("\n") == data.num_classes + 1 and "recognised as" in table
+
+
+def test_truncation_without_a_bound_is_evaluate_and_a_bound_bounds_every_code(shipped):
+    from minigan import evaluate, sampling
+    from minigan.classifier import Classifier, shipped_classifier_path
+    from minigan.evaluate import evaluate_generator
+    from minigan.train import load_generator
+
+    spec = importlib.util.spec_from_file_location("truncation", HERE / "truncation.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    z = module.truncated_latents(200, 16, 0.5, seed=3)
+    assert z.shape == (200, 16) and np.abs(z).max() < 0.5 and np.abs(z).max() > 0.45
+    np.testing.assert_array_equal(module.truncated_latents(5, 4, np.inf, seed=3),
+                                  np.random.default_rng(3).standard_normal((5, 4)))
+    run, data = shipped
+    entry = module.measure(run, bounds=(np.inf, 0.5), n_per_class=20, data=data)
+    plain = evaluate_generator(load_generator(run), data, Classifier.load(shipped_classifier_path()),
+                               n_per_class=20)["generated"]
+    untruncated, truncated = entry["rows"]
+    assert untruncated["accuracy"] == plain["accuracy"]["overall"]
+    assert untruncated["fid"] == plain["fid"]["average"]
+    assert truncated["multimodality"] < untruncated["multimodality"]  # codes near the centre: less variety
+    assert evaluate.generate_images is sampling.generate_images  # the patch is undone

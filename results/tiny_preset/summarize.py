@@ -2,6 +2,7 @@
 
     python results/tiny_preset/noise_free.py           # rewrites noise_free.json (the data without noise)
     python results/tiny_preset/confusion.py RUN ...    # rewrites confusion.json (which class becomes which)
+    python results/tiny_preset/truncation.py RUN ...   # rewrites truncation.json (truncated latent codes)
     python results/tiny_preset/summarize.py            # rewrites README.md beside this file
 
 Each `evaluations/FOLDER/SETTING_sSEED.json` is the `evaluation.json` that
@@ -75,6 +76,7 @@ def tables():
     options = {name: o for group in settings.values() for name, o in group.items() if o is not None}
     out = {group: table({name: options[name] for name in s}, runs) for group, s in settings.items()}
     out["confusion"] = confusion_tables()
+    out["truncation"] = truncation_table()
     return out
 
 
@@ -93,6 +95,18 @@ def confusion_tables():
     """Every run of `confusion.json` (written by `confusion.py`), each table under its RUN."""
     entries = json.loads((HERE / "confusion.json").read_text())
     return "\n\n".join(f"`{e['run']}` (seed {e['seed']}):\n\n{confusion_table(e)}" for e in entries)
+
+
+def truncation_table():
+    """The runs of `truncation.json` (written by `truncation.py`), a row per run and bound."""
+    keys = ("accuracy", "worst_class", "fid", "diversity", "multimodality")
+    lines = ["| run | seed | bound t | " + " | ".join(COLUMNS[:5]) + " |", "|---|---|---|" + "---|" * 5]
+    for e in json.loads((HERE / "truncation.json").read_text()):
+        for r in e["rows"]:
+            bound = "none" if r["bound"] == float("inf") else f"{r['bound']:g}"
+            cells = " | ".join(f"{r[k]:.3g}" for k in keys)
+            lines.append(f"| `{e['run']}` | {e['seed']} | {bound} | {cells} |")
+    return "\n".join(lines)
 
 
 def main():
