@@ -62,7 +62,8 @@ def table(settings, runs):
     return "\n".join(lines)
 
 
-GROUPS = ("final", "before", "mismatch", "combinations", "seeking", "balance", "settings", "screening")
+GROUPS = ("final", "before", "mismatch", "combinations", "seeking", "balance", "settings", "levers",
+          "screening")
 
 
 def tables():
