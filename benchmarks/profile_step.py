@@ -84,14 +84,18 @@ def profile(preset="paper", steps=3, batch=64, num_classes=60):
 
 
 if __name__ == "__main__":
-    # python benchmarks/profile_step.py [preset] [--json]; run.py calls it with --json, once per
-    # version of the code (PYTHONPATH), so that an old and a new version take turns.
+    # run.py calls it with --json, once per version of the code (PYTHONPATH), so that an old and a
+    # new version take turns.
+    import argparse
     import json
-    import sys
 
-    args = [a for a in sys.argv[1:] if a != "--json"]
-    rows, step = profile(args[0] if args else "paper")
-    if "--json" in sys.argv:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("preset", nargs="?", default="paper", choices=("paper", "tiny"),
+                        help="the model and batch of the step (default: paper)")
+    parser.add_argument("--json", action="store_true", help="print the rows as JSON (for run.py)")
+    args = parser.parse_args()
+    rows, step = profile(args.preset)
+    if args.json:
         print(json.dumps({"rows": rows, "step_ms": step}))
     else:
         for name, kind, f, b in sorted(rows, key=lambda r: -(r[2] + r[3])):

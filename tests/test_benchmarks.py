@@ -3,6 +3,7 @@ else imports `benchmarks/`. Small shapes, one repeat: this checks that they run,
 import importlib
 import math
 import pathlib
+import subprocess
 import sys
 
 import pytest
@@ -35,3 +36,12 @@ def test_bench_layer_times_both_sides_forward_and_backward(torch, name, args, sh
 def test_bench_preset_times_one_step_on_both_sides(torch):
     times = bench_train.bench_preset(torch, "tiny", 1, batch=4, num_classes=3, width=8, d_width=2, dim_z=4)
     assert len(times) == 2 and _positive_times(times)
+
+
+def test_profile_step_explains_itself_and_refuses_an_unknown_preset():
+    script = ROOT / "benchmarks" / "profile_step.py"
+    shown = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True,
+                           timeout=60)
+    assert shown.returncode == 0 and "{paper,tiny}" in shown.stdout and "--json" in shown.stdout
+    refused = subprocess.run([sys.executable, str(script), "big"], capture_output=True, text=True, timeout=60)
+    assert refused.returncode == 2 and "invalid choice: 'big'" in refused.stderr
