@@ -184,12 +184,12 @@ class TorchRun:
         self.torch, self.device = torch, torch.device(device)
         self.config = TrainConfig.from_dict(state["config"])
         self.data, self.num_classes = state["data"], int(state["num_classes"])
-        G, D = twins_of_config(torch, self.config, self.num_classes)
+        G, D = twins_of_config(torch, self.config, self.num_classes, self.data)
         G.load_state_dict(state["G"])
         D.load_state_dict(state["D"])
         self.G_avg = None
         if state["G_avg"] is not None:
-            self.G_avg, _ = twins_of_config(torch, self.config, self.num_classes)
+            self.G_avg, _ = twins_of_config(torch, self.config, self.num_classes, self.data)
             self.G_avg.load_state_dict(state["G_avg"])
             self.G_avg.to(self.device)
         if sync_bn:

@@ -33,6 +33,7 @@ from ..nn import (
     check_input,
 )
 from .init import dcgan_init
+from .kinematic import KinematicOutput
 
 IMAGE_CHANNELS = 3
 IMAGE_SIZE = 64
@@ -89,7 +90,7 @@ class _ConditionalGenerator(Module):
         resolution 4 -> 8 -> 16 -> 32 -> 64, channels width -> width/2 -> width/4 -> width/8 -> 3
     """
 
-    def __init__(self, dim_z, num_classes, width, make_block, rng, dtype):
+    def __init__(self, dim_z, num_classes, width, make_block, rng, dtype, kinematic=None):
         super().__init__()
         _check_sizes(type(self).__name__, dim_z, num_classes, width)
         rng = rng_or_default(rng)
@@ -105,6 +106,9 @@ class _ConditionalGenerator(Module):
         # Decoding images to skeletons (an object with `decode(images)`); set by the training code.
         self.codec = None
         dcgan_init(self, rng)
+        # Bones that keep their length over time, after the tanh (`kinematic.py`; an option, "own" or
+        # "data"): no parameters, so the state dict is the paper's.
+        self.kinematic = KinematicOutput(kinematic) if kinematic else None
 
     @property
     def dtype(self):
@@ -113,7 +117,8 @@ class _ConditionalGenerator(Module):
     @property
     def config(self):
         """The constructor arguments, to rebuild the model from a checkpoint."""
-        return {"dim_z": self.dim_z, "num_classes": self.num_classes, "width": self.width}
+        config = {"dim_z": self.dim_z, "num_classes": self.num_classes, "width": self.width}
+        return {**config, "kinematic": self.kinematic.lengths} if self.kinematic is not None else config
 
     def one_hot(self, labels):
         """(N,) class indices -> (N, num_classes) one-hot rows in the parameters' dtype."""
@@ -132,6 +137,8 @@ class _ConditionalGenerator(Module):
         h = self.project(h.reshape(N, -1, 1, 1))  # (N, 16 * width, 1, 1)
         h = self.reshape(h)  # (N, width, 4, 4)
         out = self._run_blocks(h, labels)  # (N, 3, 64, 64)
+        if self.kinematic is not None:
+            out = self.kinematic(out, self.codec)  # (N, 3, 64, 64), no longer bounded by the tanh
         self._keep_cache(out.shape)
         return out
 
@@ -145,6 +152,8 @@ class _ConditionalGenerator(Module):
             raise ValueError(
                 f"{type(self).__name__}.backward: expected dout of shape {out_shape}, got {np.shape(dout)}"
             )
+        if self.kinematic is not None:
+            dout = self.kinematic.backward(dout)  # (N, 3, 64, 64)
         dh = self.blocks.backward(dout)  # (N, width, 4, 4)
         dh = self.reshape.backward(dh)  # (N, 16 * width, 1, 1)
         dh = self.project.backward(dh)  # (N, dim_z + C, 1, 1)
@@ -167,11 +176,11 @@ class Generator(_ConditionalGenerator):
     """
 
     def __init__(self, dim_z=100, num_classes=60, width=512, upsample="bilinear", *, rng=None,
-                 dtype=np.float32):
+                 dtype=np.float32, kinematic=None):
         if upsample not in ("bilinear", "nearest"):
             raise ValueError(f"Generator: upsample must be 'bilinear' or 'nearest', got {upsample!r}")
         block = functools.partial(upsample_block, mode=upsample)
-        super().__init__(dim_z, num_classes, width, block, rng, dtype)
+        super().__init__(dim_z, num_classes, width, block, rng, dtype, kinematic)
         self.upsample = upsample
 
     @property
@@ -189,5 +198,5 @@ class ConvTransposeGenerator(_ConditionalGenerator):
         z (N, dim_z), labels (N,) -> images (N, 3, 64, 64); H' = (H - 1) * 2 - 2 * 1 + 4 = 2H
     """
 
-    def __init__(self, dim_z=100, num_classes=60, width=512, *, rng=None, dtype=np.float32):
-        super().__init__(dim_z, num_classes, width, deconv_block, rng, dtype)
+    def __init__(self, dim_z=100, num_classes=60, width=512, *, rng=None, dtype=np.float32, kinematic=None):
+        super().__init__(dim_z, num_classes, width, deconv_block, rng, dtype, kinematic)

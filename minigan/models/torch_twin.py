@@ -17,14 +17,31 @@ at the top, so `import minigan` works without it; `require_torch` imports it wit
 """
 import numpy as np
 
+from minigan.data.codec import codec_from_info
+
 from .discriminator import Discriminator
 from .generator import ConvTransposeGenerator
+from .kinematic import EPS as KINEMATIC_EPS
+from .kinematic import KinematicOutput
 from .labelled_generator import LabelledGenerator
 
 
-def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", deconv=False, labelled=False):
+def torch_kinematic(torch, x, a, P, AE, half_span, lengths=None):
+    """`kinematic.kinematic_forward` in torch (autograd makes its backward); `lengths` (24,) or None
+    (each sequence's own). Shapes: (N, 3, H, W) -> the same."""
+    s = half_span[None, :, None, None]  # (1, 3, 1, 1)
+    b = (x @ P) * s  # (N, 3, H, 24)
+    r = torch.sqrt((b * b).sum(dim=1, keepdim=True) + KINEMATIC_EPS**2)  # (N, 1, H, 24)
+    u = (r.mean(dim=2, keepdim=True) if lengths is None else lengths) * (b / r)  # (N, 3, H, 24)
+    return (x @ a)[..., None] + (u / s) @ AE  # (N, 3, H, W)
+
+
+def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", deconv=False, labelled=False,
+                    kinematic=None):
     """The twin of `Generator` (`deconv=True`: of `ConvTransposeGenerator`; `labelled=True`: of
-    `LabelledGenerator`, whose block convolutions also read the one-hot label planes).
+    `LabelledGenerator`, whose block convolutions also read the one-hot label planes). `kinematic`:
+    the matrices of `kinematic.kinematic_matrices` for a generator with a kinematic output (they are
+    buffers outside the state dict, as minigan keeps them outside its own).
 
     Shapes: forward(z (N, dim_z), labels (N,) int64) -> (N, 3, 64, 64) in [-1, 1].
     """
@@ -47,8 +64,21 @@ def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", decon
                 layers += [nn.Tanh()] if i == 3 else [nn.BatchNorm2d(ch[i + 1]), nn.ReLU()]
                 blocks.append(nn.Sequential(*layers))
             self.blocks = nn.Sequential(*blocks)
+            self.kinematic = kinematic is not None
+            for name in ("a", "P", "AE", "half_span", "lengths") if self.kinematic else ():
+                value = kinematic[name]
+                self.register_buffer(f"kinematic_{name}",
+                                     None if value is None else torch.from_numpy(np.array(value)),
+                                     persistent=False)
 
         def forward(self, z, labels):
+            h = self._images(z, labels)  # (N, 3, 64, 64)
+            if not self.kinematic:
+                return h
+            return torch_kinematic(torch, h, self.kinematic_a, self.kinematic_P, self.kinematic_AE,
+                                   self.kinematic_half_span, self.kinematic_lengths)
+
+        def _images(self, z, labels):
             y = nn.functional.one_hot(labels, num_classes).to(z.dtype)
             h = self.project(torch.cat([z, y], dim=1)[:, :, None, None])
             h = self.reshape(h.flatten(1))
@@ -123,14 +153,29 @@ def require_torch(what):
     return torch
 
 
-def twins_of_config(torch, config, num_classes):
-    """Freshly built twins `(G, D)` of the models a `TrainConfig` describes, in its dtype.
+def _kinematic_of_codec(lengths, codec, dtype):
+    """The kinematic output's matrices for a codec (the data's scaler and joint order) and its
+    `lengths` ("own" or "data": the codec's mean bone lengths)."""
+    layer = KinematicOutput(lengths)
+    return layer._matrices(codec, codec.size, dtype)
+
+
+def twins_of_config(torch, config, num_classes, data=None):
+    """Freshly built twins `(G, D)` of the models a `TrainConfig` describes, in its dtype. `data` is
+    the run's codec information (a checkpoint's `data`), which a kinematic output needs.
 
     Their weights are torch's defaults, not DC-GAN's: load a state dict (or use `twin_of` on the
     models `minigan.train.build_models` draws) to start from what minigan trains.
     """
+    kinematic = None
+    if config.g_kinematic != "off":
+        if data is None:
+            raise ValueError("twins_of_config: a generator with a kinematic output needs the run's data "
+                             "information (data=checkpoint.data) for its scaler and joint order")
+        kinematic = _kinematic_of_codec(config.g_kinematic, codec_from_info(data), np.dtype(config.dtype))
     G = torch_generator(torch, config.dim_z, num_classes, config.width, upsample=config.upsample,
-                        deconv=config.generator == "convtranspose", labelled=config.g_labels)
+                        deconv=config.generator == "convtranspose", labelled=config.g_labels,
+                        kinematic=kinematic)
     D = torch_discriminator(torch, num_classes, config.d_width, projection=config.d_projection,
                             minibatch_std=config.d_mbstd)
     dtype = getattr(torch, config.dtype)
@@ -143,10 +188,15 @@ def twin_of(torch, model):
         twin = torch_discriminator(torch, model.num_classes, model.width, projection=model.projection,
                                    minibatch_std=model.minibatch_std)
     else:
+        kinematic = None
+        if model.kinematic is not None:
+            if model.codec is None:
+                raise ValueError("twin_of: the generator's kinematic output needs its codec: set G.codec")
+            kinematic = _kinematic_of_codec(model.kinematic.lengths, model.codec, model.dtype)
         twin = torch_generator(torch, model.dim_z, model.num_classes, model.width,
                                upsample=getattr(model, "upsample", "bilinear"),
                                deconv=isinstance(model, ConvTransposeGenerator),
-                               labelled=isinstance(model, LabelledGenerator))
+                               labelled=isinstance(model, LabelledGenerator), kinematic=kinematic)
     twin = twin.to(torch.float64 if model.dtype == np.float64 else torch.float32)
     twin.load_state_dict({k: torch.from_numpy(v) for k, v in model.state_dict().items()})
     return twin

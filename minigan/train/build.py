@@ -13,15 +13,14 @@ from minigan.train.resume import check_same_data
 
 def build_generator(config, num_classes, rng=None):
     """The generator of `config` (upsample + conv, or the conv-transpose baseline), drawn from `rng`."""
-    dtype = np.dtype(config.dtype)
+    kinematic = None if config.g_kinematic == "off" else config.g_kinematic
+    common = dict(dim_z=config.dim_z, num_classes=num_classes, width=config.width, rng=rng,
+                  dtype=np.dtype(config.dtype), kinematic=kinematic)
     if config.g_labels:
-        return LabelledGenerator(dim_z=config.dim_z, num_classes=num_classes, width=config.width,
-                                 upsample=config.upsample, rng=rng, dtype=dtype)
+        return LabelledGenerator(upsample=config.upsample, **common)
     if config.generator == "upsample":
-        return Generator(dim_z=config.dim_z, num_classes=num_classes, width=config.width,
-                         upsample=config.upsample, rng=rng, dtype=dtype)
-    return ConvTransposeGenerator(dim_z=config.dim_z, num_classes=num_classes, width=config.width, rng=rng,
-                                  dtype=dtype)
+        return Generator(upsample=config.upsample, **common)
+    return ConvTransposeGenerator(**common)
 
 
 def build_models(config, num_classes, rng):
@@ -56,9 +55,9 @@ def load_generator(run, averaged=True, for_rigid=False):
     except (KeyError, ValueError) as exc:  # a file edited by hand, or one of another model
         raise ValueError(f"{ckpt_io.checkpoint_path(run)}: its generator weights do not fit its own "
                          f"configuration: {exc.args[0] if exc.args else exc}") from None
+    G.codec = codec_from_info(ck.data)  # a `Codec`: scaler, joint order, class names
     if use_average and not ck.generator_avg_measured:  # saved mid-run: statistics older than the weights
         standing_statistics(G, seed=TrainConfig.from_dict(ck.config).seed)
-    G.codec = codec_from_info(ck.data)  # a `Codec`: scaler, joint order, class names
     if for_rigid and G.codec.bone_lengths is None:
         G.codec.bone_lengths = _training_bone_lengths(ck, ckpt_io.checkpoint_path(run))
     return G

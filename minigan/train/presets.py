@@ -46,6 +46,8 @@ class TrainConfig:
     bone_weight: float = 0.0  # weight of the bone-stretch penalty in G's loss (`bone_penalty.py`); 0: off
     d_mismatch: float = 0.0  # weight of D's real-images-with-wrong-labels term (`trainer.py`); 0: off
     g_mode_seeking: float = 0.0  # weight of the mode-seeking term in G's loss (`mode_seeking.py`); 0: off
+    g_kinematic: str = "off"  # G's output through bones that keep their length: "own" or "data" lengths
+    # (`models/kinematic.py`); "off"
     keep_every: int = 0  # epochs between kept snapshot checkpoints (`snapshots.py`); 0: keep none
 
     def __post_init__(self):
@@ -83,6 +85,9 @@ class TrainConfig:
         if not self.g_mode_seeking >= 0:
             raise ValueError(f"TrainConfig: g_mode_seeking must be 0 (off) or positive, "
                              f"got {self.g_mode_seeking}")
+        if self.g_kinematic not in ("off", "own", "data"):
+            raise ValueError(f"TrainConfig: g_kinematic must be 'off', 'own' or 'data', "
+                             f"got {self.g_kinematic!r}")
         if self.keep_every < 0:
             raise ValueError(f"TrainConfig: keep_every must be 0 (off) or positive, got {self.keep_every}")
         if self.evaluate_every < 0:

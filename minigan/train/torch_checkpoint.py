@@ -22,6 +22,7 @@ import json
 
 import numpy as np
 
+from minigan.data.codec import codec_from_info
 from minigan.models.torch_twin import twins_of_config
 from minigan.train.average import standing_statistics
 from minigan.train.build import build_generator, build_models
@@ -107,6 +108,7 @@ def measured_average(ck):
     config = TrainConfig.from_dict(ck.config)
     G = build_generator(config, len(ck.data["actions"]))
     G.load_state_dict(ck.generator_avg)
+    G.codec = codec_from_info(ck.data)  # a kinematic output decodes with it
     return standing_statistics(G, seed=config.seed).state_dict()
 
 
@@ -115,13 +117,13 @@ def export_checkpoint(torch, ck):
     config = TrainConfig.from_dict(ck.config)
     num_classes = len(ck.data["actions"])
     _, _, g_names, d_names = _models(config, num_classes)
-    tG, tD = twins_of_config(torch, config, num_classes)
+    tG, tD = twins_of_config(torch, config, num_classes, ck.data)
     # Loading into the twins checks every key and shape against the config before anything is written.
     tG.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in ck.generator.items()})
     tD.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in ck.discriminator.items()})
     G_avg = None
     if ck.generator_avg is not None:
-        tG_avg, _ = twins_of_config(torch, config, num_classes)
+        tG_avg, _ = twins_of_config(torch, config, num_classes, ck.data)
         tG_avg.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in measured_average(ck).items()})
         G_avg = tG_avg.state_dict()
     order = ck.epoch_order
@@ -161,7 +163,8 @@ def import_checkpoint(torch, state, what="the torch file"):
         raise ValueError(f"{what} has {has} averaged generator G_avg but its config says ema={config.ema}")
     dtype = np.dtype(config.dtype)
     G, D, g_names, d_names = _models(config, num_classes)
-    tG, tD = twins_of_config(torch, config, num_classes)  # torch's parameter order, for its Adam states
+    # torch's parameter order, for its Adam states
+    tG, tD = twins_of_config(torch, config, num_classes, state["data"])
     states = {"G": _to_numpy(state["G"], dtype), "D": _to_numpy(state["D"], dtype)}
     if state["G_avg"] is not None:
         states["G_avg"] = _to_numpy(state["G_avg"], dtype)

@@ -171,10 +171,10 @@ class GANTrainer:
         (its BatchNorm statistics measured for the current weights), otherwise G."""
         if self.G_avg is None:
             return self.G
+        self.G_avg.codec = self.G.codec  # before the statistics: a kinematic output needs it
         if self._avg_statistics_stale:
             standing_statistics(self.G_avg, seed=self.config.seed)
             self._avg_statistics_stale = False
-        self.G_avg.codec = self.G.codec
         return self.G_avg
 
     def to_checkpoint(self, data_info, measure=False):
