@@ -3,7 +3,8 @@
 The torch side is the twin of the same models (minigan.models.torch_twin) with the same weights,
 the same batch and the same update order: D on real, D on fake, Adam; then G through the updated
 D, Adam. Both in float32 with the same thread count. The step is the paper's on both sides: a
-preset's extra loss terms (`d_mismatch`, `g_mode_seeking`) are not in it; its models are.
+preset's extra loss terms (`d_mismatch`, `g_mode_seeking`) are not in it; its models are (the tiny
+G's kinematic output too, decoding with a codec of unit range and 10 cm bones).
 """
 import numpy as np
 from common import median_ms
@@ -24,6 +25,15 @@ def _torch_step(torch, tG, tD, opt_g, opt_d, x, y, z):
     opt_g.step()
 
 
+def _codec(num_classes):
+    """A codec of the scale of the data: coordinates in [-1, 1] m, every bone 10 cm."""
+    from minigan.data.codec import Codec
+    from minigan.data.tssi import Scaler
+
+    return Codec(actions=np.arange(1, num_classes + 1), class_names=[f"A{a}" for a in range(num_classes)],
+                 scaler=Scaler([-1.0] * 3, [1.0] * 3), bone_lengths=np.full(24, 0.1))
+
+
 def bench_preset(torch, name, repeats, batch=64, num_classes=60, **overrides):
     """Median ms of one step of preset `name` (with `overrides`, e.g. width=128), minigan and torch."""
     from minigan.models.torch_twin import twin_of
@@ -36,6 +46,7 @@ def bench_preset(torch, name, repeats, batch=64, num_classes=60, **overrides):
     config = get_preset(name, **overrides)
     rng = np.random.default_rng(0)
     G, D = build_models(config, num_classes, rng)
+    G.codec = _codec(num_classes)  # a kinematic output decodes with it; the others ignore it
     betas = (config.beta1, config.beta2)
     opt_g = Adam(G.parameters(), lr=config.lr, betas=betas)
     opt_d = Adam(D.parameters(), lr=config.lr, betas=betas)

@@ -4,6 +4,7 @@ import copy
 import numpy as np
 import pytest
 
+from minigan.data.codec import Codec
 from minigan.data.prepare import prepare_synthetic
 from minigan.models import Generator
 from minigan.nn import BatchNorm2d
@@ -64,7 +65,7 @@ def data():
 
 def test_the_trainer_averages_after_each_step_and_samples_from_the_average(data):
     config = get_preset("tiny", dim_z=8, width=8, d_width=2, batch_size=4, seed=5, ema=0.5)
-    t = GANTrainer(config, data.num_classes)
+    t = GANTrainer(config, data.num_classes, Codec.of(data))
     before = t.G_avg.project.weight.data.copy()
     np.testing.assert_array_equal(before, t.G.project.weight.data)  # it starts at G's initial weights
     t.step(data.images[:4], data.labels[:4])

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from minigan import sampling
+from minigan.data.codec import Codec
 from minigan.data.prepare import prepare_synthetic
 from minigan.train import (
     GANTrainer,
@@ -24,7 +25,7 @@ def data():
 @pytest.fixture
 def trainer(data):
     config = get_preset("tiny", dim_z=8, width=8, d_width=2, batch_size=4, seed=5)
-    t = GANTrainer(config, data.num_classes)
+    t = GANTrainer(config, data.num_classes, Codec.of(data))
     t.step(data.images[:4], data.labels[:4])  # non-zero Adam moments and running statistics
     t.epoch, t.iteration = 1, 1
     return t

@@ -93,7 +93,7 @@ def test_the_file_holds_torch_state_dicts_of_the_twins(torch, data):
 
     t = trained(data, "tiny")
     state = export_checkpoint(torch, t.to_checkpoint(codec_info(data)))
-    tG, tD = twins_of_config(torch, t.config, data.num_classes)
+    tG, tD = twins_of_config(torch, t.config, data.num_classes, state["data"])
     tG.load_state_dict(state["G"])
     tD.load_state_dict(state["D"])
     opt = torch.optim.Adam(tD.parameters())

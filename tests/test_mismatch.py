@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 from step_checks import Frozen, check_parameter_grads
 
+from minigan.data.codec import Codec
 from minigan.data.prepare import prepare_synthetic
 from minigan.nn import BCELoss
 from minigan.train import GANTrainer, get_preset
@@ -21,6 +22,7 @@ def test_d_gradient_is_that_of_the_three_term_loss(data):
     config = get_preset("tiny", dim_z=6, width=8, d_width=2, batch_size=6, dtype="float64", d_mismatch=0.7,
                         g_labels=False, g_mode_seeking=0.0)
     G, D = build_models(config, data.num_classes, np.random.default_rng(0))
+    G.codec = Codec.of(data)  # the kinematic output decodes with it
     rng = np.random.default_rng(1)
     x, y = data.images[:6].astype(np.float64), data.labels[:6]
     z = rng.standard_normal((6, 6))
@@ -45,8 +47,8 @@ def test_d_gradient_is_that_of_the_three_term_loss(data):
 def test_wrong_labels_are_other_classes_and_off_draws_nothing_more(data):
     x, y = data.images[:12], data.labels[:12]
     small = dict(dim_z=6, width=8, d_width=2, batch_size=12, seed=3, g_mode_seeking=0.0)
-    on = GANTrainer(get_preset("tiny", d_mismatch=1.0, **small), data.num_classes)
-    off = GANTrainer(get_preset("tiny", d_mismatch=0.0, **small), data.num_classes)
+    on = GANTrainer(get_preset("tiny", d_mismatch=1.0, **small), data.num_classes, Codec.of(data))
+    off = GANTrainer(get_preset("tiny", d_mismatch=0.0, **small), data.num_classes, Codec.of(data))
     assert on.rng.bit_generator.state == off.rng.bit_generator.state  # the same models were drawn
     expected = np.random.default_rng()
     expected.bit_generator.state = off.rng.bit_generator.state

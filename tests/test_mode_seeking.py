@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 from step_checks import Frozen, check_parameter_grads
 
+from minigan.data.codec import Codec
 from minigan.data.prepare import prepare_synthetic
 from minigan.nn import BCELoss, numerical_gradient
 from minigan.train import GANTrainer, get_preset
@@ -75,6 +76,7 @@ def g_gradients(data, weight):
     config = get_preset("tiny", dim_z=6, width=8, d_width=2, batch_size=6, dtype="float64",
                         g_mode_seeking=0.0)
     G, D = build_models(config, data.num_classes, np.random.default_rng(0))
+    G.codec = Codec.of(data)  # the kinematic output decodes with it
     rng = np.random.default_rng(1)
     x, y = data.images[:6].astype(np.float64), data.labels[:6]
     z = rng.standard_normal((6, 6))
@@ -118,8 +120,8 @@ def test_g_gradient_adds_the_weighted_term_through_g(data):
 def test_the_trainer_pairs_labels_and_draws_nothing_more(data):
     x, y = data.images[:12], data.labels[:12]
     small = dict(dim_z=6, width=8, d_width=2, batch_size=12, seed=3)
-    on = GANTrainer(get_preset("tiny", g_mode_seeking=1.0, **small), data.num_classes)
-    off = GANTrainer(get_preset("tiny", g_mode_seeking=0.0, **small), data.num_classes)
+    on = GANTrainer(get_preset("tiny", g_mode_seeking=1.0, **small), data.num_classes, Codec.of(data))
+    off = GANTrainer(get_preset("tiny", g_mode_seeking=0.0, **small), data.num_classes, Codec.of(data))
     on.step(x, y)
     off.step(x, y)
     assert on.rng.bit_generator.state == off.rng.bit_generator.state

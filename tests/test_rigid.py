@@ -14,8 +14,9 @@ from minigan.sampling import generate_images, sample
 from minigan.skeleton import BONES, PARENTS, bone_lengths
 from minigan.train import load_checkpoint, load_generator, save_checkpoint
 
+# Without the kinematic output: the older checkpoints below, without stored lengths, predate it.
 SMALL = ["--preset", "tiny", "--epochs", "1", "--n-per-class", "4", "--batch-size", "8", "--width", "8",
-         "--d-width", "2", "--dim-z", "8", "--no-progress"]
+         "--d-width", "2", "--dim-z", "8", "--g-kinematic", "off", "--no-progress"]
 
 
 @pytest.fixture

@@ -6,6 +6,7 @@ import minigan
 from minigan import sampling
 from minigan.classifier import Classifier, shipped_classifier_path, train_classifier
 from minigan.cli import main
+from minigan.data.codec import Codec
 from minigan.data.prepare import prepare_synthetic
 from minigan.shipped import save_generator_only, shipped_generator, shipped_generator_path
 from minigan.train import GANTrainer, codec_info, get_preset, load_checkpoint, save_checkpoint
@@ -20,7 +21,7 @@ def data():
 def run(data, tmp_path):
     """(trainer, run folder): two steps of a small tiny-preset run, saved."""
     config = get_preset("tiny", dim_z=8, width=8, d_width=2, batch_size=4, seed=3, n_per_class=3)
-    trainer = GANTrainer(config, data.num_classes)
+    trainer = GANTrainer(config, data.num_classes, Codec.of(data))
     for _ in range(2):
         trainer.step(data.images[:4], data.labels[:4])
     trainer.epoch, trainer.iteration = 1, 2
@@ -73,10 +74,11 @@ def test_shipped_generator_is_small_and_its_samples_are_recognised():
     rows = [known.index(int(a)) for a in G.codec.actions]
     labels = np.repeat(np.arange(len(rows)), 20)  # (20 C,)
     images = sampling.generate_images(G, labels, seed=0)  # (20 C, 3, 64, 64)
-    assert np.all(np.isfinite(images)) and np.abs(images).max() <= 1
+    # Its kinematic output re-encodes G's tanh image: near [-1, 1], no longer bounded by it exactly.
+    assert G.kinematic is not None and np.all(np.isfinite(images)) and np.abs(images).max() <= 1.1
     motions = sampling.sample(G, labels[:3], seed=0)  # (3, 100, 25, 3)
     assert motions.shape == (3, 100, 25, 3) and np.all(np.isfinite(motions))
-    # data_samples/README.md records 0.844 of 250 samples per class recognised; on 20 per class the
+    # data_samples/README.md records 0.846 of 250 samples per class recognised; on 20 per class the
     # shipped classifier must still recognise at least half (chance is 1/C, 0.1).
     seen = classifier.adapt(images, G.codec.scaler)  # on the classifier's own scale
     predicted = np.argmax(classifier.logits(seen)[:, rows], axis=1)  # (20 C,)

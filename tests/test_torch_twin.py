@@ -2,8 +2,13 @@
 import numpy as np
 import pytest
 
+from minigan.data.codec import Codec
+from minigan.data.tssi import Scaler
 from minigan.models.torch_twin import require_torch, twins_of_config
 from minigan.train import build_models, get_preset
+
+CODEC = Codec(actions=[1, 2, 3, 4, 5], class_names=list("abcde"), scaler=Scaler([-1] * 3, [1] * 3),
+              bone_lengths=np.full(24, 0.1))
 
 VARIANTS = {
     "tiny": dict(name="tiny", width=16, d_width=4, dim_z=8),
@@ -16,7 +21,7 @@ VARIANTS = {
 def test_twins_of_a_config_hold_the_models_state_dicts(torch, variant):
     config = get_preset(**VARIANTS[variant])
     G, D = build_models(config, 5, np.random.default_rng(0))
-    tG, tD = twins_of_config(torch, config, 5)
+    tG, tD = twins_of_config(torch, config, 5, CODEC.to_info())  # the data: for the tiny G's kinematic output
     for ours, twin in ((G, tG), (D, tD)):
         theirs = twin.state_dict()
         assert list(ours.state_dict()) == list(theirs)

@@ -6,6 +6,7 @@ import signal
 import numpy as np
 import pytest
 
+from minigan.data.codec import Codec
 from minigan.data.prepare import prepare_synthetic
 from minigan.train import GANTrainer, TrainingDiverged, get_preset, load_checkpoint, train, train_step
 from minigan.train.logs import read_eval_log, read_loss_log
@@ -35,7 +36,7 @@ def states(trainer):
 
 
 def test_step_updates_both_models_and_reports_the_bce_losses(data):
-    trainer = GANTrainer(tiny(), data.num_classes)
+    trainer = GANTrainer(tiny(), data.num_classes, Codec.of(data))
     x, y = data.images[:4], data.labels[:4]
     z = np.random.default_rng(0).standard_normal((4, 8)).astype(np.float32)
     G0, D0 = copy.deepcopy(trainer.G), copy.deepcopy(trainer.D)

@@ -20,6 +20,7 @@ import ctypes.util
 
 import numpy as np
 
+from minigan.data.codec import codec_from_info
 from minigan.nn import BCELoss
 from minigan.optim import Adam
 from minigan.train import checkpoint as ckpt_io
@@ -122,11 +123,14 @@ def train_step(G, D, opt_g, opt_d, criterion, x, y, z, penalty=None, penalty_wei
 class GANTrainer:
     """The two models, their Adam states, the run's generator and the counters: all a checkpoint holds."""
 
-    def __init__(self, config, num_classes):
+    def __init__(self, config, num_classes, codec=None):
+        """`codec`: the data's (`Codec.of(dataset)`), which G decodes with: its kinematic output and
+        the bone penalty need it; `train()` sets `G.codec` itself."""
         self.config = config
         self.num_classes = int(num_classes)
         self.rng = np.random.default_rng(config.seed)
         self.G, self.D = build_models(config, self.num_classes, self.rng)
+        self.G.codec = codec
         # The average starts at G's initial weights; copying draws nothing from the run's generator.
         self.G_avg = copy.deepcopy(self.G) if config.ema else None
         self._avg_statistics_stale = True
@@ -214,4 +218,4 @@ class GANTrainer:
     def from_checkpoint(cls, ck, epochs=None):
         """Rebuild the run of `ck`; `epochs` may extend (or shorten) its planned length."""
         config = TrainConfig.from_dict(ck.config).replace(epochs=epochs)
-        return cls(config, len(ck.data["actions"])).load_checkpoint(ck)
+        return cls(config, len(ck.data["actions"]), codec_from_info(ck.data)).load_checkpoint(ck)

@@ -62,8 +62,8 @@ def table(settings, runs):
     return "\n".join(lines)
 
 
-GROUPS = ("final", "before", "mismatch", "combinations", "seeking", "balance", "settings", "levers",
-          "screening")
+GROUPS = ("final", "kinematic", "before", "mismatch", "combinations", "seeking", "balance", "settings",
+          "levers", "screening")
 
 
 def tables():
