@@ -187,3 +187,24 @@ def test_the_paper_preset_keeps_it_off_and_a_wrong_value_is_refused():
     assert get_preset("paper").g_kinematic == "off"
     with pytest.raises(ValueError, match="g_kinematic must be 'off', 'own' or 'data'"):
         get_preset("paper", g_kinematic="yes")
+
+
+def test_its_bone_matrix_is_the_bone_penaltys(codec):
+    from minigan.train.bone_penalty import bone_matrix
+
+    np.testing.assert_allclose(_mats(codec, 64)["P"], bone_matrix(codec.order, 64), rtol=0, atol=1e-15)
+
+
+def test_the_module_rebuilds_its_matrices_when_the_codecs_values_change(codec, rng):
+    layer = KinematicOutput("data")
+    x = rng.uniform(-1, 1, (2, 3, 8, 64))
+    first = layer(x, codec)
+    same = Codec(actions=codec.actions, class_names=codec.class_names, scaler=codec.scaler,
+                 bone_lengths=codec.bone_lengths.copy())
+    np.testing.assert_array_equal(layer(x, same), first)  # another object, the same values
+    wider = tssi.Scaler(data_min=[-1.9, -1.1, -0.5], data_max=[0.8, 0.9, 0.7])
+    other = Codec(actions=codec.actions, class_names=codec.class_names, scaler=wider,
+                  bone_lengths=codec.bone_lengths)
+    expected, _ = kinematic_forward(x, _mats(other, 64), other.bone_lengths)
+    np.testing.assert_allclose(layer(x, other), expected, rtol=1e-12, atol=1e-12)
+    assert np.abs(expected - first).max() > 1e-3

@@ -129,6 +129,20 @@ def kinematic_naive(x, scaler, order, lengths=None):
 LENGTHS = ("own", "data")  # where a bone's length comes from: the sequence's own mean, the data's mean
 
 
+def codec_matrices(codec, lengths, width, dtype=np.float32):
+    """`kinematic_matrices` for a codec (the data's scaler and joint order), plus "lengths": None for
+    `lengths="own"`, the codec's mean bone lengths (24,) for "data"."""
+    if lengths not in LENGTHS:
+        raise ValueError(f"KinematicOutput: lengths must be one of {LENGTHS}, got {lengths!r}")
+    if lengths == "data" and codec.bone_lengths is None:
+        raise ValueError("KinematicOutput: lengths='data' needs the codec's bone_lengths (the "
+                         "training data's mean), which this codec lacks")
+    _, span = codec.scaler._range()
+    mats = kinematic_matrices(codec.order, width, span / 2.0, dtype)
+    mats["lengths"] = None if lengths == "own" else np.asarray(codec.bone_lengths, dtype)
+    return mats
+
+
 class KinematicOutput(Module):
     """The layer above as a module, `lengths` "own" or "data". It has no parameters: its matrices
     (and the data's mean bone lengths) come from the generator's codec, passed at each call and
@@ -145,15 +159,13 @@ class KinematicOutput(Module):
         object.__setattr__(self, "_built", (None, None))  # (key, matrices): not part of the state
 
     def _matrices(self, codec, width, dtype):
-        key = (id(codec), int(width), np.dtype(dtype).str)
+        _, span = codec.scaler._range()
+        # The matrices depend on these values only (not on which codec object carries them).
+        lengths = () if self.lengths == "own" or codec.bone_lengths is None else tuple(
+            np.asarray(codec.bone_lengths).tolist())
+        key = (str(codec.order), tuple(span.tolist()), lengths, int(width), np.dtype(dtype).str)
         if self._built[0] != key:
-            if self.lengths == "data" and codec.bone_lengths is None:
-                raise ValueError("KinematicOutput: lengths='data' needs the codec's bone_lengths (the "
-                                 "training data's mean), which this codec lacks")
-            _, span = codec.scaler._range()
-            mats = kinematic_matrices(codec.order, width, span / 2.0, dtype)
-            mats["lengths"] = None if self.lengths == "own" else np.asarray(codec.bone_lengths, dtype)
-            object.__setattr__(self, "_built", (key, mats))
+            object.__setattr__(self, "_built", (key, codec_matrices(codec, self.lengths, width, dtype)))
         return self._built[1]
 
     def forward(self, x, codec):

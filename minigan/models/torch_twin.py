@@ -22,7 +22,7 @@ from minigan.data.codec import codec_from_info
 from .discriminator import Discriminator
 from .generator import ConvTransposeGenerator
 from .kinematic import EPS as KINEMATIC_EPS
-from .kinematic import KinematicOutput
+from .kinematic import codec_matrices
 from .labelled_generator import LabelledGenerator
 
 
@@ -153,13 +153,6 @@ def require_torch(what):
     return torch
 
 
-def _kinematic_of_codec(lengths, codec, dtype):
-    """The kinematic output's matrices for a codec (the data's scaler and joint order) and its
-    `lengths` ("own" or "data": the codec's mean bone lengths)."""
-    layer = KinematicOutput(lengths)
-    return layer._matrices(codec, codec.size, dtype)
-
-
 def twins_of_config(torch, config, num_classes, data=None):
     """Freshly built twins `(G, D)` of the models a `TrainConfig` describes, in its dtype. `data` is
     the run's codec information (a checkpoint's `data`), which a kinematic output needs.
@@ -172,7 +165,8 @@ def twins_of_config(torch, config, num_classes, data=None):
         if data is None:
             raise ValueError("twins_of_config: a generator with a kinematic output needs the run's data "
                              "information (data=checkpoint.data) for its scaler and joint order")
-        kinematic = _kinematic_of_codec(config.g_kinematic, codec_from_info(data), np.dtype(config.dtype))
+        codec = codec_from_info(data)
+        kinematic = codec_matrices(codec, config.g_kinematic, codec.size, np.dtype(config.dtype))
     G = torch_generator(torch, config.dim_z, num_classes, config.width, upsample=config.upsample,
                         deconv=config.generator == "convtranspose", labelled=config.g_labels,
                         kinematic=kinematic)
@@ -192,7 +186,7 @@ def twin_of(torch, model):
         if model.kinematic is not None:
             if model.codec is None:
                 raise ValueError("twin_of: the generator's kinematic output needs its codec: set G.codec")
-            kinematic = _kinematic_of_codec(model.kinematic.lengths, model.codec, model.dtype)
+            kinematic = codec_matrices(model.codec, model.kinematic.lengths, model.codec.size, model.dtype)
         twin = torch_generator(torch, model.dim_z, model.num_classes, model.width,
                                upsample=getattr(model, "upsample", "bilinear"),
                                deconv=isinstance(model, ConvTransposeGenerator),
