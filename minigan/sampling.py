@@ -30,7 +30,8 @@ def generate_images(generator, labels, z=None, seed=0, batch_size=DEFAULT_BATCH_
     """Generated pseudo-images for `labels`, in eval mode, `batch_size` samples per forward pass.
 
     Shapes:
-        labels (N,) int, z (N, dim_z) or None -> images (N, 3, 64, 64) in (-1, 1)
+        labels (N,) int, z (N, dim_z) or None -> images (N, 3, 64, 64) in (-1, 1) (a little beyond
+        with a kinematic output)
     """
     labels = np.asarray(labels)
     if labels.ndim != 1:

@@ -87,6 +87,7 @@ class _ConditionalGenerator(Module):
 
     Shapes:
         z (N, dim_z), labels (N,) int in [0, num_classes) -> images (N, 3, 64, 64) in (-1, 1)
+        (a kinematic output re-encodes the tanh image: a little beyond it is possible)
         resolution 4 -> 8 -> 16 -> 32 -> 64, channels width -> width/2 -> width/4 -> width/8 -> 3
     """
 

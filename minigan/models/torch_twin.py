@@ -43,7 +43,8 @@ def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", decon
     the matrices of `kinematic.kinematic_matrices` for a generator with a kinematic output (they are
     buffers outside the state dict, as minigan keeps them outside its own).
 
-    Shapes: forward(z (N, dim_z), labels (N,) int64) -> (N, 3, 64, 64) in [-1, 1].
+    Shapes: forward(z (N, dim_z), labels (N,) int64) -> (N, 3, 64, 64) in [-1, 1] (a little beyond
+    with a kinematic output).
     """
     nn = torch.nn
 
