@@ -189,12 +189,6 @@ def test_the_paper_preset_keeps_it_off_and_a_wrong_value_is_refused():
         get_preset("paper", g_kinematic="yes")
 
 
-def test_its_bone_matrix_is_the_bone_penaltys(codec):
-    from minigan.train.bone_penalty import bone_matrix
-
-    np.testing.assert_allclose(_mats(codec, 64)["P"], bone_matrix(codec.order, 64), rtol=0, atol=1e-15)
-
-
 def test_the_module_rebuilds_its_matrices_when_the_codecs_values_change(codec, rng):
     layer = KinematicOutput("data")
     x = rng.uniform(-1, 1, (2, 3, 8, 64))

@@ -8,7 +8,7 @@ joint. Every step is a small matrix applied with einsum, so a whole batch goes t
 import numpy as np
 
 from minigan.nn.functional.resample import bilinear_matrix  # one definition, shared with Upsample
-from minigan.skeleton import NUM_JOINTS, PLAIN_ORDER, TSSI_ORDER
+from minigan.skeleton import BONES, NUM_JOINTS, PLAIN_ORDER, TSSI_ORDER
 
 FRAMES = 100  # the paper resamples every sequence to 100 time steps
 SIZE = 64  # the DC-GAN's input is 64 x 64
@@ -140,6 +140,21 @@ def averaging_matrix(order=TSSI_ORDER, dtype=np.float32):
     m = np.zeros((order.size, NUM_JOINTS), dtype=np.float64)
     m[np.arange(order.size), order] = 1.0
     return (m / m.sum(axis=0, keepdims=True)).astype(dtype)
+
+
+def column_decoder(order, width):
+    """`(W, 25)` float64: one image row's W columns -> its 25 joints, as `decode` maps them (the
+    column resize W -> J', then the mean over repeated joints); scaling aside, decoding is linear."""
+    order = resolve_order(order)
+    return bilinear_matrix(width, order.size, np.float64).T @ averaging_matrix(order, np.float64)
+
+
+def bone_matrix(order, width, dtype=np.float64):
+    """P `(W, 24)`: one image row's columns -> its 24 bone vectors (child minus parent, `BONES`)."""
+    diff = np.zeros((NUM_JOINTS, len(BONES)))  # (25, 24)
+    diff[BONES[:, 0], np.arange(len(BONES))] = 1.0
+    diff[BONES[:, 1], np.arange(len(BONES))] = -1.0
+    return (column_decoder(order, width) @ diff).astype(dtype)  # (W, 24)
 
 
 class Scaler:

@@ -57,15 +57,11 @@ def kinematic_matrices(order, width, half_span, dtype=np.float32):
     (A @ E), half_span (3,).
     """
     order = resolve_order(order)
-    decode = bilinear_matrix(width, order.size, np.float64).T @ averaging_matrix(order, np.float64)  # (W, 25)
-    diff = np.zeros((NUM_JOINTS, len(BONES)))  # (25, 24): child minus parent
-    diff[BONES[:, 0], np.arange(len(BONES))] = 1.0
-    diff[BONES[:, 1], np.arange(len(BONES))] = -1.0
     gather = np.zeros((NUM_JOINTS, order.size))  # (25, J'): joint -> its traversal columns
     gather[order, np.arange(order.size)] = 1.0
     encode = gather @ bilinear_matrix(order.size, width, np.float64).T  # (25, W)
-    mats = {"a": decode[:, 0], "P": decode @ diff, "AE": _bones_on_path() @ encode,
-            "half_span": np.asarray(half_span, dtype=np.float64).reshape(3)}
+    mats = {"a": tssi.column_decoder(order, width)[:, 0], "P": tssi.bone_matrix(order, width),
+            "AE": _bones_on_path() @ encode, "half_span": np.asarray(half_span, dtype=np.float64).reshape(3)}
     return {k: v.astype(dtype) for k, v in mats.items()}
 
 

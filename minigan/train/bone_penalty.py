@@ -15,22 +15,9 @@ one sequence costs. Its gradient is the chain rule through the same matrices.
 """
 import numpy as np
 
-from minigan.data.tssi import averaging_matrix, resolve_order
-from minigan.nn.functional.resample import bilinear_matrix
-from minigan.skeleton import BONES, NUM_JOINTS
+from minigan.data.tssi import bone_matrix  # P (W, 24), shared with the kinematic output
 
 EPS = 1e-8  # cm^2 under the square root: a zero-length bone has a finite gradient
-
-
-def bone_matrix(order, width, dtype=np.float64):
-    """P (W, 24): image columns -> the 24 bone vectors (child minus parent) of one image row."""
-    order = resolve_order(order)
-    resize = bilinear_matrix(width, order.size, np.float64)  # (J', W): the decoder's column resize
-    average = averaging_matrix(order, np.float64)  # (J', 25)
-    diff = np.zeros((NUM_JOINTS, len(BONES)))  # (25, 24)
-    diff[BONES[:, 0], np.arange(len(BONES))] = 1.0
-    diff[BONES[:, 1], np.arange(len(BONES))] = -1.0
-    return (resize.T @ average @ diff).astype(dtype)  # (W, 24)
 
 
 def bone_penalty_forward(images, P, half_span):
