@@ -4,11 +4,16 @@ Each leaf module's `forward` and `backward` are wrapped (on the instance, for th
 with a timer; one `paper` step calls D three times (real, fake, fake again for G), so a D layer's
 row adds its three calls. The optimiser steps and everything outside the layers (losses, checks)
 are the remaining rows. Medians over a few steps after one warm-up step.
+
+The step is the preset's own training step (`GANTrainer.step`): for `tiny` that includes its extra
+terms (the matching-aware D's pass on mismatched labels, mode seeking, the averaged G's update), so
+the rows say where `minigan demo`'s time goes; `paper` has none of them.
 """
 import collections
 import time
 
 import numpy as np
+from bench_train import _codec  # the benchmarks' codec: a kinematic output decodes with it
 
 
 def _leaves(prefix, model):
@@ -40,12 +45,15 @@ def _instrument(G, D, opt_g, opt_d, totals):
     return names
 
 
-def profile(preset="paper", steps=3, batch=64, num_classes=60):
-    """Rows (layer, kind, forward ms, backward ms) and the whole step's median ms."""
-    from minigan.nn import BCELoss
-    from minigan.optim import Adam
-    from minigan.train.loop import build_models, train_step
+def profile(preset="paper", steps=3, batch=64, num_classes=None):
+    """Rows (layer, kind, forward ms, backward ms) and the whole step's median ms.
+
+    `num_classes` defaults to the data the preset trains on: NTU's 60 for `paper`, the demo's 10
+    actions for `tiny`."""
+    if num_classes is None:
+        num_classes = 10 if preset == "tiny" else 60
     from minigan.train.presets import get_preset
+    from minigan.train.trainer import GANTrainer
 
     try:  # as `minigan train` does (the code before #13 has no such setting)
         from minigan.train.loop import reuse_large_buffers
@@ -54,24 +62,20 @@ def profile(preset="paper", steps=3, batch=64, num_classes=60):
         pass
 
     config = get_preset(preset)
+    trainer = GANTrainer(config, num_classes, codec=_codec(num_classes))  # a kinematic output needs one
+    G, D, opt_g, opt_d = trainer.G, trainer.D, trainer.opt_g, trainer.opt_d
     rng = np.random.default_rng(0)
-    G, D = build_models(config, num_classes, rng)
-    betas = (config.beta1, config.beta2)
-    opt_g = Adam(G.parameters(), lr=config.lr, betas=betas)
-    opt_d = Adam(D.parameters(), lr=config.lr, betas=betas)
     x = rng.uniform(-1, 1, (batch, 3, 64, 64)).astype(np.float32)
     y = rng.integers(0, num_classes, batch)
-    z = rng.standard_normal((batch, config.dim_z)).astype(np.float32)
     totals = collections.defaultdict(float)
     names = _instrument(G, D, opt_g, opt_d, totals)
     kinds = {name: type(m).__name__
              for prefix, model in (("G", G), ("D", D)) for name, m in _leaves(prefix, model)}
     runs, steps_ms = [], []
-    criterion = BCELoss()
     for i in range(steps + 1):
         totals.clear()
         t0 = time.perf_counter()
-        train_step(G, D, opt_g, opt_d, criterion, x, y, z)
+        trainer.step(x, y)
         if i:  # the first step warms up
             steps_ms.append(1e3 * (time.perf_counter() - t0))
             runs.append(dict(totals))
@@ -79,7 +83,8 @@ def profile(preset="paper", steps=3, batch=64, num_classes=60):
     rows = [(name, kinds[name], med.get((name, "fwd"), 0.0), med.get((name, "bwd"), 0.0)) for name in names]
     rows += [(name, "optimiser", 0.0, med[(name, "step")]) for name in ("Adam G", "Adam D", "zero_grad")]
     step_ms = float(np.median(steps_ms))
-    rows.append(("rest of the step", "losses, checks", 0.0, step_ms - sum(r[2] + r[3] for r in rows)))
+    rest = step_ms - sum(r[2] + r[3] for r in rows)
+    rows.append(("rest of the step", "losses, checks, average", 0.0, rest))
     return rows, step_ms
 
 

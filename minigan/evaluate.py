@@ -10,6 +10,8 @@ For generated samples (`n_per_class` of each class, 250 by default as in the pap
 * Checkerboard energy: the share of the images' spectral energy at period 2 (`metrics/checkerboard.py`).
 * Optionally (`rigid=True`, not in the paper), the motion quality of the same samples decoded rigidly,
   every bone at the training data's mean length: a separate entry that never replaces the raw one.
+* Optionally (`truncation=t`, not in the paper), the generated side is measured on codes redrawn
+  until |z_i| < t (`minigan.sampling`); the results' config says so.
 
 The "real" column computes each number for the real *test* split against the training split:
 FID between two real samples is the floor a perfect generator would reach with this many samples,
@@ -21,7 +23,7 @@ from minigan.data import rigid as rigid_decoding
 from minigan.data.codec import Codec
 from minigan.metrics import accuracy, diversity, feature_statistics, fid, motion_quality, multimodality
 from minigan.metrics.checkerboard import checkerboard_energy
-from minigan.sampling import generate_images
+from minigan.sampling import check_truncation, generate_images
 from minigan.viz import plot_fid_curves  # noqa: F401 (its old home; the picture of `RUN/eval.jsonl`)
 
 
@@ -81,15 +83,16 @@ class RealReference:
             self.real["samples"] = int(test_mask.sum())
             self.real["checkerboard"] = float(checkerboard_energy(images).mean())
 
-    def evaluate(self, generator, n_per_class=250, seed=0):
-        """The generated column for `generator`: a dict like `self.real`."""
-        return self._generated(generator, n_per_class, seed, rigid=False)[0]
+    def evaluate(self, generator, n_per_class=250, seed=0, truncation=None):
+        """The generated column for `generator`: a dict like `self.real`. `truncation`: see the
+        module's docstring (None: the plain draws)."""
+        return self._generated(generator, n_per_class, seed, rigid=False, truncation=truncation)[0]
 
-    def _generated(self, generator, n_per_class, seed, rigid):
+    def _generated(self, generator, n_per_class, seed, rigid, truncation=None):
         """The generated column, and with `rigid` the motion metrics of the same samples decoded rigidly
         (each bone at the training data's mean length, `minigan.data.rigid`), else None."""
         labels = np.repeat(np.asarray(self.classes, np.int64), n_per_class)  # (K * n,)
-        images = generate_images(generator, labels, seed=seed)  # (K * n, 3, 64, 64)
+        images = generate_images(generator, labels, seed=seed, truncation=truncation)  # (K * n, 3, 64, 64)
         images = np.asarray(images, dtype=self.classifier.dtype)
         seen = self.classifier.adapt(images, self.dataset.scaler)
         feats = self.classifier.features(seen)
@@ -115,7 +118,7 @@ class RealReference:
 
 
 def evaluate_generator(generator, dataset, classifier, n_per_class=250, seed=0, classes=None, reference=None,
-                       rigid=False):
+                       rigid=False, truncation=None):
     """All metrics for `generator` and for real data, as one nested dict (JSON-ready).
 
     `{"config": ..., "classes": [{"index", "action", "name"}], "generated": {...}, "real": {...}}`, where
@@ -124,12 +127,15 @@ def evaluate_generator(generator, dataset, classifier, n_per_class=250, seed=0, 
     dataset has no test split. Pass a `RealReference` to reuse the real side between calls.
     `rigid=True` adds `"generated_rigid"`: {`motion`, `samples`, `bone_lengths_m`} of the same generated
     samples decoded rigidly (post-processing, not in the paper); "generated" stays the raw decoding.
+    `truncation=t` draws the generated side's codes with every entry below t in magnitude (not in the
+    paper); `config.truncation` records it (null: the plain draws).
     """
+    truncation = check_truncation(truncation, "evaluate_generator")  # before the real side's minutes
     ref = reference or RealReference(dataset, classifier, classes, seed)
     train_labels = dataset.labels[dataset.is_train]
-    generated, generated_rigid = ref._generated(generator, n_per_class, seed, rigid)
+    generated, generated_rigid = ref._generated(generator, n_per_class, seed, rigid, truncation)
     results = {
-        "config": {"n_per_class": int(n_per_class), "seed": int(seed),
+        "config": {"n_per_class": int(n_per_class), "seed": int(seed), "truncation": truncation,
                    "feature_dim": int(classifier.feature_dim),
                    "train_samples": int(sum(np.sum(train_labels == c) for c in ref.classes))},
         "classes": [{"index": c, "action": int(dataset.actions[c]), "name": str(dataset.class_names[c])}
@@ -199,6 +205,8 @@ def format_table(results):
     lines.append(f"generated: {gen['samples']} samples ({results['config']['n_per_class']} per class); "
                  f"real: {n_real if n_real else 'no'} test samples vs "
                  f"{results['config']['train_samples']} training samples")
+    if _truncation_note(results):
+        lines.append(_truncation_note(results))
     if results.get("generated_rigid"):
         lines += ["", f"{'rigid decoding (not in the paper)':<44s} {'rigid':>10s} "
                       f"{'generated':>10s} {'real':>10s}"]
@@ -214,12 +222,23 @@ def format_markdown(results):
     for name, g, r in _summary_rows(gen, real):
         spec = ".3f" if name == "recognition accuracy" else ".3g"
         lines.append(f"| {name} | {_fmt(g, spec)} | {_fmt(r, spec)} |")
+    if _truncation_note(results):
+        lines += ["", _truncation_note(results) + "."]
     if results.get("generated_rigid"):
         lines += ["", "| metric, rigid decoding (post-processing, not in the paper) | generated, rigid "
                       "| generated | real (test vs train) |", "|---|---|---|---|"]
         lines += [f"| {name} | {_fmt(g, '.3g')} | {_fmt(raw, '.3g')} | {_fmt(r, '.3g')} |"
                   for name, g, raw, r in _rigid_rows(results)]
     return "\n".join(lines)
+
+
+def _truncation_note(results):
+    """A line saying the generated side's codes were truncated, or "" when they were plain draws."""
+    t = results["config"].get("truncation")  # absent in results written before the option
+    if t is None:
+        return ""
+    return (f"generated from truncated codes: every |z_i| < {t:g} (the truncation trick, not in the paper;"
+            f" more recognisable, less varied)")
 
 
 def _summary_rows(gen, real):

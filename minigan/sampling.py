@@ -9,16 +9,56 @@ depend on the rest of its batch) and every module gets its previous mode back af
 `minigan.data.codec.Codec` that training and `minigan.train.load_generator` attach; a
 `PseudoImageDataset` decodes the same way. The picture of a latent sweep is
 `minigan.viz.plot_latent_interpolation`.
+
+`truncation=t` (not in the paper) draws the codes nearer the centre of N(0, I): every entry is
+redrawn until |z_i| < t, Brock et al.'s truncation trick ("Large Scale GAN Training for High Fidelity
+Natural Image Synthesis", ICLR 2019). Typical codes are the ones G saw most in training, so samples
+get more recognisable and less varied; `results/tiny_preset` measures both sides of that trade.
 """
 import numpy as np
 
 DEFAULT_BATCH_SIZE = 256
+# Below this bound nearly every entry is redrawn many times over (1 in 12 lands inside at 0.1), and
+# the codes are all near 0: one motion per class. A bound that small is a mistake, not a setting.
+MIN_TRUNCATION = 0.1
 
 
-def _latent(generator, n, z, seed, func):
-    """z as given (checked against dim_z), or n draws from N(0, 1) with `np.random.default_rng(seed)`."""
+def check_truncation(truncation, func="truncation"):
+    """`truncation` as a float, or None for none (None or inf); a ValueError below MIN_TRUNCATION."""
+    if truncation is None:
+        return None
+    t = float(truncation)
+    if not t >= MIN_TRUNCATION:  # NaN fails too
+        raise ValueError(f"{func}: truncation must be at least {MIN_TRUNCATION} (codes redrawn until "
+                         f"|z_i| < truncation; inf or None for none), got {truncation!r}")
+    return None if t == np.inf else t
+
+
+def latent_codes(n, dim, seed=0, truncation=None):
+    """(n, dim) float64 codes from N(0, I) with `np.random.default_rng(seed)`; with `truncation` t,
+    every entry is redrawn from the same generator until its magnitude is below t.
+
+    Without truncation (or t = inf) these are the plain draws, the same numbers as ever.
+    """
+    truncation = check_truncation(truncation, "latent_codes")
+    rng = np.random.default_rng(seed)
+    z = rng.standard_normal((n, dim))  # (n, dim)
+    if truncation is None:
+        return z
+    outside = np.abs(z) >= truncation  # (n, dim)
+    while outside.any():  # each round redraws the entries still outside, in row-major order
+        z[outside] = rng.standard_normal(int(outside.sum()))
+        outside = np.abs(z) >= truncation
+    return z
+
+
+def _latent(generator, n, z, seed, func, truncation=None):
+    """z as given (checked against dim_z), or n codes `latent_codes(n, dim_z, seed, truncation)`."""
     if z is None:
-        z = np.random.default_rng(seed).standard_normal((n, generator.dim_z))  # (N, dim_z)
+        z = latent_codes(n, generator.dim_z, seed, truncation)  # (N, dim_z)
+    elif truncation is not None:
+        raise ValueError(f"{func}: truncation applies to the codes drawn here; pass z or truncation, "
+                         f"not both")
     z = np.asarray(z, dtype=generator.dtype)
     if z.shape != (n, generator.dim_z):
         raise ValueError(f"{func}: expected z of shape ({n}, {generator.dim_z}) (one row per label), "
@@ -26,8 +66,10 @@ def _latent(generator, n, z, seed, func):
     return z
 
 
-def generate_images(generator, labels, z=None, seed=0, batch_size=DEFAULT_BATCH_SIZE):
+def generate_images(generator, labels, z=None, seed=0, batch_size=DEFAULT_BATCH_SIZE, truncation=None):
     """Generated pseudo-images for `labels`, in eval mode, `batch_size` samples per forward pass.
+
+    Without `z`, the codes are `latent_codes(N, dim_z, seed, truncation)`.
 
     Shapes:
         labels (N,) int, z (N, dim_z) or None -> images (N, 3, 64, 64) in (-1, 1) (a little beyond
@@ -36,7 +78,7 @@ def generate_images(generator, labels, z=None, seed=0, batch_size=DEFAULT_BATCH_
     labels = np.asarray(labels)
     if labels.ndim != 1:
         raise ValueError(f"generate_images: expected labels of shape (N,), got shape {labels.shape}")
-    z = _latent(generator, len(labels), z, seed, "generate_images")
+    z = _latent(generator, len(labels), z, seed, "generate_images", truncation)
     with generator.modes_kept():
         generator.eval()
         chunks = [
@@ -59,8 +101,11 @@ def _codec(generator, codec, func):
     return codec
 
 
-def sample(generator, labels, z=None, seed=0, codec=None, batch_size=DEFAULT_BATCH_SIZE, rigid=False):
+def sample(generator, labels, z=None, seed=0, codec=None, batch_size=DEFAULT_BATCH_SIZE, rigid=False,
+           truncation=None):
     """Generated skeleton sequences for `labels` (0-based class indices), decoded by `codec`.
+
+    `truncation` t: codes redrawn until |z_i| < t (see the module's docstring; None: plain draws).
 
     `rigid=True` asks the codec for its rigid decoding (`Codec.decode(images, rigid=True)`: every
     bone at the training data's mean length), post-processing that is not the generator's raw output.
@@ -69,7 +114,8 @@ def sample(generator, labels, z=None, seed=0, codec=None, batch_size=DEFAULT_BAT
         labels (N,), z (N, dim_z) or None -> (N, 100, 25, 3) float32, metres (frames, joints, xyz)
     """
     codec = _codec(generator, codec, "sample")  # fail before the forward pass, not after
-    images = generate_images(generator, labels, z=z, seed=seed, batch_size=batch_size)  # (N, 3, 64, 64)
+    images = generate_images(generator, labels, z=z, seed=seed, batch_size=batch_size,
+                             truncation=truncation)  # (N, 3, 64, 64)
     # Only a rigid request passes the keyword, so any object with decode(images) still works.
     seqs = codec.decode(images, rigid=True) if rigid else codec.decode(images)  # (N, 100, 25, 3)
     return np.asarray(seqs, dtype=np.float32)

@@ -45,3 +45,13 @@ def test_profile_step_explains_itself_and_refuses_an_unknown_preset():
     assert shown.returncode == 0 and "{paper,tiny}" in shown.stdout and "--json" in shown.stdout
     refused = subprocess.run([sys.executable, str(script), "big"], capture_output=True, text=True, timeout=60)
     assert refused.returncode == 2 and "invalid choice: 'big'" in refused.stderr
+
+
+def test_profile_step_times_the_tiny_presets_own_step():
+    # The demo's step: its kinematic output decodes with the benchmarks' codec, its extra terms run.
+    profile_step = importlib.import_module("profile_step")
+    rows, step_ms = profile_step.profile("tiny", steps=1, batch=8)
+    kinds = {name: kind for name, kind, _, _ in rows}
+    assert kinds["G.kinematic"] == "KinematicOutput" and kinds["D.embed"] == "ClassProjection"
+    assert all(f >= 0 and b >= 0 for _, _, f, b in rows[:-1]) and step_ms > 0
+    assert math.isclose(sum(f + b for _, _, f, b in rows), step_ms, rel_tol=1e-9)

@@ -68,6 +68,16 @@ def test_train_then_sample_end_to_end(capsys, tmp_path):
     assert (tmp_path / "s" / "A023_sequences.npy").stat().st_mtime_ns == before
     assert main([*again, "--overwrite", "--no-gif"]) == 0
     capsys.readouterr()
+    # Truncated codes: other sequences, said so; a bound below 0.1 is refused before any work.
+    truncated = ["sample", "--checkpoint", str(run), "--action", "23", "--n", "2", "--no-gif"]
+    assert main([*truncated, "--out", str(tmp_path / "t"), "--truncation", "0.5"]) == 0
+    assert "from codes truncated at |z_i| < 0.5" in capsys.readouterr().out
+    seqs_t = np.load(tmp_path / "t" / "A023_sequences.npy")
+    plain = np.load(tmp_path / "s" / "A023_sequences.npy")
+    assert seqs_t.shape == plain.shape and not np.allclose(seqs_t, plain)
+    _one_line_error(capsys, [*truncated, "--out", str(tmp_path / "u"), "--truncation", "0.05"],
+                    "--truncation: truncation must be at least 0.1")
+    assert not (tmp_path / "u").exists()
 
     err = _one_line_error(capsys, ["sample", "--checkpoint", str(run), "--action", "99"],
                           "action 99 is not one of the trained classes")

@@ -152,6 +152,22 @@ def test_evaluate_command(data, classifier, tmp_path, capsys):
     results = json.loads((run / "evaluation.json").read_text())
     assert results["checkpoint"]["epoch"] == 0 and results["config"]["n_per_class"] == 4
     assert len(results["generated"]["fid"]["per_class"]) == 3
+    assert results["config"]["truncation"] is None and "truncated codes" not in out
+
+    # --truncation: the generated side from truncated codes, said in the table and in the JSON.
+    rc = main(["evaluate", "--checkpoint", str(run), "--classifier", str(clf_path), "--data", str(data_path),
+               "--n-per-class", "4", "--truncation", "1", "--json", str(tmp_path / "t.json"), "--markdown"])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert "generated from truncated codes: every |z_i| < 1 (the truncation trick, not in the paper" in out
+    truncated = json.loads((tmp_path / "t.json").read_text())
+    assert truncated["config"]["truncation"] == 1.0
+    assert truncated["generated"]["fid"]["average"] != results["generated"]["fid"]["average"]
+    assert truncated["real"] == results["real"]  # only the generated side changes
+    rc = main(["evaluate", "--checkpoint", str(run), "--classifier", str(clf_path), "--data", str(data_path),
+               "--truncation", "0", "--json", str(tmp_path / "bad.json")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "truncation must be at least 0.1" in err and not (tmp_path / "bad.json").exists()
 
     other = Classifier(3, width=4, feature_dim=5)
     other.meta = {"actions": [1, 2, 3]}

@@ -91,8 +91,7 @@ def test_the_confusion_matrix_holds_evaluates_per_class_accuracy(shipped, monkey
     assert table.count("\n") == data.num_classes + 1 and "recognised as" in table
 
 
-def test_truncation_without_a_bound_is_evaluate_and_a_bound_bounds_every_code(shipped):
-    from minigan import evaluate, sampling
+def test_truncation_without_a_bound_is_evaluate_and_a_bound_is_evaluate_truncated(shipped):
     from minigan.classifier import Classifier, shipped_classifier_path
     from minigan.evaluate import evaluate_generator
     from minigan.train import load_generator
@@ -100,16 +99,14 @@ def test_truncation_without_a_bound_is_evaluate_and_a_bound_bounds_every_code(sh
     spec = importlib.util.spec_from_file_location("truncation", HERE / "truncation.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    z = module.truncated_latents(200, 16, 0.5, seed=3)
-    assert z.shape == (200, 16) and np.abs(z).max() < 0.5 and np.abs(z).max() > 0.45
-    np.testing.assert_array_equal(module.truncated_latents(5, 4, np.inf, seed=3),
-                                  np.random.default_rng(3).standard_normal((5, 4)))
     run, data = shipped
     entry = module.measure(run, bounds=(np.inf, 0.5), n_per_class=20, data=data)
-    plain = evaluate_generator(load_generator(run), data, Classifier.load(shipped_classifier_path()),
-                               n_per_class=20)["generated"]
+    G, classifier = load_generator(run), Classifier.load(shipped_classifier_path())
+    plain = evaluate_generator(G, data, classifier, n_per_class=20)["generated"]
+    truncated_05 = evaluate_generator(G, data, classifier, n_per_class=20, truncation=0.5)["generated"]
     untruncated, truncated = entry["rows"]
     assert untruncated["accuracy"] == plain["accuracy"]["overall"]
     assert untruncated["fid"] == plain["fid"]["average"]
+    assert truncated["fid"] == truncated_05["fid"]["average"] != plain["fid"]["average"]
+    assert truncated["multimodality"] == truncated_05["multimodality"]
     assert truncated["multimodality"] < untruncated["multimodality"]  # codes near the centre: less variety
-    assert evaluate.generate_images is sampling.generate_images  # the patch is undone

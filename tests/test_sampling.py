@@ -5,7 +5,7 @@ import pytest
 from minigan import sampling, viz
 from minigan.models import Generator
 from minigan.nn import BatchNorm2d, Conv2d
-from minigan.sampling import generate_images, interpolate_latent, sample
+from minigan.sampling import generate_images, interpolate_latent, latent_codes, sample
 from minigan.skeleton import BONES
 
 
@@ -155,3 +155,33 @@ def test_plot_latent_interpolation_draws_one_strip_per_value(generator):
 def test_plot_latent_interpolation_moved_to_viz():
     with pytest.raises(AttributeError, match="moved to minigan.viz.plot_latent_interpolation"):
         sampling.plot_latent_interpolation
+
+
+def test_latent_codes_plain_and_truncated():
+    plain = latent_codes(300, 16, seed=3)
+    np.testing.assert_array_equal(plain, np.random.default_rng(3).standard_normal((300, 16)))
+    np.testing.assert_array_equal(latent_codes(300, 16, seed=3, truncation=np.inf), plain)  # inf: none
+    z = latent_codes(300, 16, seed=3, truncation=0.5)
+    assert z.shape == (300, 16) and np.abs(z).max() < 0.5 and np.abs(z).max() > 0.49
+    inside = np.abs(plain) < 0.5
+    np.testing.assert_array_equal(z[inside], plain[inside])  # entries already inside are kept
+    assert not np.any(z[~inside] == plain[~inside])  # the others are redrawn
+    np.testing.assert_array_equal(latent_codes(300, 16, seed=3, truncation=0.5), z)  # deterministic
+    # Redrawn, not clipped: inside the bound the codes stay spread like N(0, 1) conditioned on |z| < t.
+    assert abs(np.mean(np.abs(z)) - 0.2447) < 0.01  # E|z| given |z| < 0.5 for N(0, 1)
+    for bad in (0.05, 0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="truncation must be at least 0.1"):
+            latent_codes(4, 2, truncation=bad)
+
+
+def test_generate_images_and_sample_with_truncation(generator):
+    labels = np.array([0, 1, 2, 2, 1])
+    z = latent_codes(5, generator.dim_z, seed=7, truncation=1.0).astype(np.float32)
+    expected = generate_images(generator, labels, z=z)
+    np.testing.assert_array_equal(generate_images(generator, labels, seed=7, truncation=1.0), expected)
+    assert not np.allclose(generate_images(generator, labels, seed=7), expected)
+    codec = StandInCodec()
+    sample(generator, labels, seed=7, codec=codec, truncation=1.0)
+    np.testing.assert_array_equal(codec.calls[-1], expected)
+    with pytest.raises(ValueError, match="pass z or truncation, not both"):
+        generate_images(generator, labels, z=z, truncation=1.0)

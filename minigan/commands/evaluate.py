@@ -5,7 +5,7 @@ import pathlib
 
 from minigan.classifier import Classifier, shipped_classifier_path
 from minigan.commands import _validate
-from minigan.commands._common import CLIError
+from minigan.commands._common import CLIError, add_truncation_option, check_truncation
 from minigan.data.dataset import PseudoImageDataset
 from minigan.evaluate import evaluate_generator, format_markdown, format_table
 from minigan.logs import read_eval_log
@@ -39,6 +39,7 @@ def add_arguments(parser):
                         help="also report the motion metrics of the same samples decoded rigidly (every "
                              "bone at the training data's mean length; post-processing, not in the paper), "
                              "in a separate table and JSON key generated_rigid; the raw ones are unchanged")
+    add_truncation_option(parser, "the generated samples")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar while remaking the data")
 
 
@@ -87,6 +88,7 @@ def _default_output(run_dir):
 def run(args):
     if args.n_per_class < 2:
         raise CLIError(f"--n-per-class must be at least 2 (FID needs a covariance), got {args.n_per_class}")
+    truncation = check_truncation(args)
     ck = load_checkpoint(args.checkpoint)
     run_dir = checkpoint_path(args.checkpoint).parent
     out, replace = (pathlib.Path(args.json), False) if args.json else _default_output(run_dir)
@@ -101,7 +103,7 @@ def run(args):
     dataset = _real_dataset(args, ck, progress=not args.no_progress)
     generator = load_generator(args.checkpoint)  # the averaged G when the run keeps one; needs no D
     results = evaluate_generator(generator, dataset, classifier, n_per_class=args.n_per_class, seed=args.seed,
-                                 rigid=args.rigid)
+                                 rigid=args.rigid, truncation=truncation)
     results["checkpoint"] = {"path": str(checkpoint_path(args.checkpoint)), "epoch": ck.epoch,
                              "iteration": ck.iteration}
     print(f"{checkpoint_path(args.checkpoint)}: epoch {ck.epoch}, iteration {ck.iteration}")

@@ -5,7 +5,7 @@ import numpy as np
 
 from minigan import sampling, viz
 from minigan.commands import _validate
-from minigan.commands._common import CLIError
+from minigan.commands._common import CLIError, add_truncation_option, check_truncation
 from minigan.train import load_generator
 from minigan.train.checkpoint import checkpoint_path
 
@@ -27,6 +27,7 @@ def add_arguments(parser):
                         help="write rigidly decoded sequences: every bone set to the training data's mean "
                              "length along its generated direction (post-processing, not in the paper); "
                              "the .npy, pose strips and GIF all show these")
+    add_truncation_option(parser, "the sequences")
 
 
 def sample_paths(out, action, gif=True):
@@ -38,15 +39,16 @@ def sample_paths(out, action, gif=True):
     return paths
 
 
-def write_samples(generator, codec, label, n, seed, out, fps=15, gif=True, rigid=False):
+def write_samples(generator, codec, label, n, seed, out, fps=15, gif=True, rigid=False, truncation=None):
     """Sample `n` sequences of class `label`, write .npy, pose strips and a GIF. Returns the paths.
 
-    With `rigid`, every file holds the rigidly decoded sequences (`Codec.decode(images, rigid=True)`).
+    With `rigid`, every file holds the rigidly decoded sequences (`Codec.decode(images, rigid=True)`);
+    with `truncation` t, the codes are redrawn until |z_i| < t (`minigan.sampling`).
     """
     paths = sample_paths(out, codec.actions[label], gif)
     pathlib.Path(out).mkdir(parents=True, exist_ok=True)
     seqs = sampling.sample(generator, np.full(n, label, dtype=np.int64),
-                           seed=seed, codec=codec, rigid=rigid)  # (n, 100, 25, 3)
+                           seed=seed, codec=codec, rigid=rigid, truncation=truncation)  # (n, 100, 25, 3)
     stem = f"A{int(codec.actions[label]):03d}"
     np.save(paths["sequences"], seqs)
     name = codec.class_names[label]
@@ -61,6 +63,7 @@ def run(args):
         raise CLIError(f"--n must be at least 1, got {args.n}")
     if args.fps < 1:
         raise CLIError(f"--fps must be at least 1, got {args.fps}")
+    truncation = check_truncation(args)
     # FileNotFoundError / ValueError: one line from the CLI. With --rigid, an older checkpoint gets its
     # bone lengths from its own training data.
     generator = load_generator(args.checkpoint, for_rigid=args.rigid)
@@ -73,9 +76,11 @@ def run(args):
     for path in sample_paths(out, args.action, gif=not args.no_gif).values():  # before any work
         _validate.output_file(path, "--out", overwrite=args.overwrite)
     paths = write_samples(generator, codec, label, args.n, args.seed, out, fps=args.fps, gif=not args.no_gif,
-                          rigid=args.rigid)
+                          rigid=args.rigid, truncation=truncation)
     kind = (", decoded rigidly (every bone at the training data's mean length; post-processing)"
             if args.rigid else "")
+    if truncation is not None:
+        kind += f", from codes truncated at |z_i| < {truncation:g}"
     print(f"{args.n} sequences of A{args.action:03d} ({codec.class_names[label]}),"
           f" shape ({args.n}, 100, 25, 3){kind}:")
     for kind, path in paths.items():

@@ -4,32 +4,20 @@
 
 For each RUN (a run folder or checkpoint) and each bound t of `BOUNDS`, the generated side of
 `minigan evaluate` (250 samples a class, seed 0, the shipped classifier) with every latent entry
-redrawn until |z_i| < t (Brock et al. 2019's truncation trick; t = inf is `minigan evaluate` itself).
-Sampling only: nothing is trained. `summarize.py` writes the table.
+redrawn until |z_i| < t (Brock et al. 2019's truncation trick): `minigan evaluate RUN --truncation t`,
+and t = inf is `minigan evaluate` itself. Sampling only: nothing is trained. `summarize.py` writes
+the table.
 """
 import json
 import pathlib
 import sys
 
-import numpy as np
-
-from minigan import evaluate, sampling
+from minigan import evaluate
 from minigan.classifier import Classifier, shipped_classifier_path
 from minigan.train import TrainConfig, load_checkpoint, load_generator, load_training_data
 
 HERE = pathlib.Path(__file__).resolve().parent
 BOUNDS = (float("inf"), 1.5, 1.0, 0.5)
-
-
-def truncated_latents(n, dim, bound, seed):
-    """(n, dim) float64 from N(0, I) with every entry redrawn until its magnitude is below `bound`."""
-    rng = np.random.default_rng(seed)
-    z = rng.standard_normal((n, dim))  # (n, dim)
-    outside = np.abs(z) >= bound
-    while outside.any():
-        z[outside] = rng.standard_normal(int(outside.sum()))
-        outside = np.abs(z) >= bound
-    return z
 
 
 def measure(run, bounds=BOUNDS, n_per_class=250, data=None):
@@ -41,15 +29,7 @@ def measure(run, bounds=BOUNDS, n_per_class=250, data=None):
     G = load_generator(run)
     rows = []
     for bound in bounds:
-        def generate(generator, labels, seed=0, bound=bound):  # what evaluate calls, with truncated codes
-            z = truncated_latents(len(labels), generator.dim_z, bound, seed)  # (N, dim_z)
-            return sampling.generate_images(generator, labels, z=z, seed=seed)
-
-        original, evaluate.generate_images = evaluate.generate_images, generate
-        try:
-            g = reference.evaluate(G, n_per_class)
-        finally:
-            evaluate.generate_images = original
+        g = reference.evaluate(G, n_per_class, truncation=bound)  # as `minigan evaluate --truncation`
         rows.append({"bound": bound, "accuracy": g["accuracy"]["overall"],
                      "worst_class": min(g["accuracy"]["per_class"]), "fid": g["fid"]["average"],
                      "diversity": g["diversity"], "multimodality": g["multimodality"]})
