@@ -99,14 +99,33 @@ def confusion_tables():
 
 
 def truncation_table():
-    """The runs of `truncation.json` (written by `truncation.py`), a row per run and bound."""
+    """`truncation.json` (written by `truncation.py`): a row per bound over the runs, every seed's
+    accuracy shown, then a row per run and bound."""
+    entries = json.loads((HERE / "truncation.json").read_text())
+    bounds = [r["bound"] for r in entries[0]["rows"]]
+    seeds = ", ".join(str(e["seed"]) for e in entries)
+
+    def name(bound):
+        return "none" if bound == float("inf") else f"{bound:g}"
+
+    lines = [f"| bound t | accuracy, seeds {seeds} | mean ± std | seeds >= 0.9 | worst class, mean "
+             "| FID, mean | diversity | multimodality |", "|---|---|---|---|---|---|---|---|"]
+    for i, bound in enumerate(bounds):
+        rows = [e["rows"][i] for e in entries]
+        assert all(r["bound"] == bound for r in rows), "every run is measured at the same bounds"
+        acc = np.array([r["accuracy"] for r in rows])
+        div, mm = [r["diversity"] for r in rows], [r["multimodality"] for r in rows]
+        lines.append(f"| {name(bound)} | {', '.join(f'{a:.3f}' for a in acc)} | {acc.mean():.3f} ± "
+                     f"{acc.std(ddof=1):.3f} | {int((acc >= 0.9).sum())} of {len(acc)} "
+                     f"| {np.mean([r['worst_class'] for r in rows]):.3g} "
+                     f"| {np.mean([r['fid'] for r in rows]):.3g} | {min(div):.3g}-{max(div):.3g} "
+                     f"| {min(mm):.3g}-{max(mm):.3g} |")
     keys = ("accuracy", "worst_class", "fid", "diversity", "multimodality")
-    lines = ["| run | seed | bound t | " + " | ".join(COLUMNS[:5]) + " |", "|---|---|---|" + "---|" * 5]
-    for e in json.loads((HERE / "truncation.json").read_text()):
+    lines += ["", "| run | seed | bound t | " + " | ".join(COLUMNS[:5]) + " |", "|---|---|---|" + "---|" * 5]
+    for e in entries:
         for r in e["rows"]:
-            bound = "none" if r["bound"] == float("inf") else f"{r['bound']:g}"
             cells = " | ".join(f"{r[k]:.3g}" for k in keys)
-            lines.append(f"| `{e['run']}` | {e['seed']} | {bound} | {cells} |")
+            lines.append(f"| `{e['run']}` | {e['seed']} | {name(r['bound'])} | {cells} |")
     return "\n".join(lines)
 
 
