@@ -24,6 +24,13 @@ def test_readme_is_current():
     assert (HERE / "README.md").read_text() == expected, "run: python results/tiny_preset/summarize.py"
 
 
+def test_the_truncation_figure_is_drawn_and_shown(tmp_path):
+    path = _script().plot_truncation(tmp_path / "t.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 20_000
+    assert "](truncation.png)" in (HERE / "README.md").read_text()
+    assert (HERE / "truncation.png").stat().st_size > 20_000  # written by summarize.py beside the README
+
+
 def test_every_listed_setting_has_runs_and_every_run_a_setting():
     groups = _script().GROUPS
     listed = [set(json.loads((HERE / f"{g}.json").read_text())) for g in groups]

@@ -3,7 +3,7 @@
     python results/tiny_preset/noise_free.py           # rewrites noise_free.json (the data without noise)
     python results/tiny_preset/confusion.py RUN ...    # rewrites confusion.json (which class becomes which)
     python results/tiny_preset/truncation.py RUN ...   # rewrites truncation.json (truncated latent codes)
-    python results/tiny_preset/summarize.py            # rewrites README.md beside this file
+    python results/tiny_preset/summarize.py            # rewrites README.md and truncation.png here
 
 Each `evaluations/FOLDER/SETTING_sSEED.json` is the `evaluation.json` that
 `minigan evaluate --checkpoint RUN` wrote for `minigan demo --seed SEED OPTIONS --out RUN`
@@ -129,11 +129,47 @@ def truncation_table():
     return "\n".join(lines)
 
 
+def plot_truncation(path):
+    """Accuracy and multimodality against the truncation bound, a line per seed, the targets dashed."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    entries = json.loads((HERE / "truncation.json").read_text())
+    names = ["none" if r["bound"] == float("inf") else f"{r['bound']:g}" for r in entries[0]["rows"]]
+    real = _real_side()
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), constrained_layout=True)
+    for ax, key, target, title in ((axes[0], "accuracy", 0.9, "recognition accuracy"),
+                                   (axes[1], "multimodality", 0.7 * real["multimodality"], "multimodality")):
+        values = np.array([[r[key] for r in e["rows"]] for e in entries])  # (runs, bounds)
+        for e, v in zip(entries, values):
+            ax.plot(names, v, color="0.6", lw=1, marker=".")
+            if key == "accuracy":  # the seeds' multimodalities end too close together to label
+                ax.annotate(f"s{e['seed']}", (len(names) - 1, v[-1]), xytext=(4, 0),
+                            textcoords="offset points", fontsize=7, color="0.4", va="center")
+        ax.plot(names, values.mean(axis=0), color="C0", lw=2.5, marker="o", label="mean of the seeds")
+        ax.axhline(target, color="C3", ls="--", lw=1, label=f"target ({target:.3g})")
+        ax.set(title=title, xlabel="truncation bound t (codes redrawn until |z_i| < t)")
+        ax.legend(fontsize=8, loc="best")
+    fig.suptitle("tiny preset, seeds " + ", ".join(str(e["seed"]) for e in entries)
+                 + ": sampling with truncated codes", fontsize=10)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _real_side():
+    """The real data's column of any evaluation of the final group (the same for every run)."""
+    path = sorted((HERE / "evaluations" / "final").glob("*.json"))[0]
+    return json.loads(path.read_text())["real"]
+
+
 def main():
     t = tables()
     text = (HERE / "intro.md").read_text().format(**t)
     (HERE / "README.md").write_text(text)
     print(f"wrote {HERE / 'README.md'}")
+    print(f"wrote {plot_truncation(HERE / 'truncation.png')}")
 
 
 if __name__ == "__main__":
