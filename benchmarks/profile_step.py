@@ -52,8 +52,8 @@ def profile(preset="paper", steps=3, batch=64, num_classes=None):
     actions for `tiny`."""
     if num_classes is None:
         num_classes = 10 if preset == "tiny" else 60
+    from minigan.train.loop import GANTrainer  # where the code before #13 (`run.py --before-code`) has it
     from minigan.train.presets import get_preset
-    from minigan.train.trainer import GANTrainer
 
     try:  # as `minigan train` does (the code before #13 has no such setting)
         from minigan.train.loop import reuse_large_buffers
@@ -62,7 +62,10 @@ def profile(preset="paper", steps=3, batch=64, num_classes=None):
         pass
 
     config = get_preset(preset)
-    trainer = GANTrainer(config, num_classes, codec=_codec(num_classes))  # a kinematic output needs one
+    try:
+        trainer = GANTrainer(config, num_classes, codec=_codec(num_classes))  # a kinematic output needs one
+    except (ImportError, TypeError):  # older code (`run.py --before-code`): no codec, no kinematic output
+        trainer = GANTrainer(config, num_classes)
     G, D, opt_g, opt_d = trainer.G, trainer.D, trainer.opt_g, trainer.opt_d
     rng = np.random.default_rng(0)
     x = rng.uniform(-1, 1, (batch, 3, 64, 64)).astype(np.float32)
