@@ -182,6 +182,9 @@ class Classifier(Module):
         return sub.eval() if not self.training else sub
 
 
+_RESCALE_BLOCK = 64  # images per step of `rescale_images`
+
+
 def rescale_images(images, source, target):
     """Pseudo-images scaled by the `source` Scaler -> scaled by `target` instead, channel by channel.
 
@@ -190,9 +193,14 @@ def rescale_images(images, source, target):
     undoing one scaling and applying the other on the pixels is exact for positions inside both
     ranges. The result is clipped to [-1, 1] like every encoded image. Shapes: (N, 3, H, W) -> same.
     """
-    pixels = np.moveaxis(np.asarray(images), 1, -1)  # (N, H, W, 3): channels last, as Scaler expects
-    out = np.clip(target.transform(source.inverse(pixels)), -1.0, 1.0)  # (N, H, W, 3)
-    return np.ascontiguousarray(np.moveaxis(out, -1, 1))  # (N, 3, H, W)
+    images = np.asarray(images)
+    dtype = images.dtype if np.issubdtype(images.dtype, np.floating) else np.float32  # the Scaler's rule
+    out = np.empty(images.shape, dtype=dtype)  # (N, 3, H, W)
+    for i in range(0, len(images), _RESCALE_BLOCK):  # per image: small temporaries, not image-sized ones
+        pixels = np.moveaxis(images[i:i + _RESCALE_BLOCK], 1, -1)  # (n, H, W, 3): channels last, as Scaler
+        out[i:i + _RESCALE_BLOCK] = np.moveaxis(
+            np.clip(target.transform(source.inverse(pixels)), -1.0, 1.0), -1, 1)  # (n, 3, H, W)
+    return out
 
 
 def augment_time(images, rng, max_shift=4.0, max_scale=0.1):

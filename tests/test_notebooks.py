@@ -36,7 +36,7 @@ MIN_IMAGES = {
     "02_layers.ipynb": 3,
     "02b_transposed_conv.ipynb": 2,
     "03_training.ipynb": 8,
-    "04_evaluation.ipynb": 4,
+    "04_evaluation.ipynb": 5,
     "05_experiments.ipynb": 3,
 }
 

@@ -257,6 +257,9 @@ def encode(sequences, scaler, order=TSSI_ORDER, frames=FRAMES, size=SIZE):
     return scale_images(pseudo_images(sequences, order, frames, size), scaler)
 
 
+_DECODE_BLOCK = 64  # images per step of `decode`: about 3 MB of float32 temporaries
+
+
 def decode(images, scaler, order=TSSI_ORDER, frames=FRAMES):
     """Pseudo-images in [-1, 1] -> skeleton sequences in metres (paper section 3.6).
 
@@ -267,11 +270,16 @@ def decode(images, scaler, order=TSSI_ORDER, frames=FRAMES):
     if images.ndim != 4 or images.shape[1] != 3:
         raise ValueError(f"decode: expected images of shape (N, 3, H, W), got {images.shape}")
     order = resolve_order(order)
-    img = scaler.inverse(images.astype(np.float32, copy=False).transpose(0, 2, 3, 1))  # (N, H, W, 3)
-    img = resize_bilinear(img, (frames, order.size))  # (N, frames, J', 3)
-    avg = averaging_matrix(order, img.dtype)  # (J', 25)
-    seq = img.swapaxes(-1, -2) @ avg  # (N, frames, 3, 25)
-    return np.ascontiguousarray(seq.swapaxes(-1, -2), dtype=np.float32)  # (N, frames, 25, 3)
+    avg = averaging_matrix(order, np.float32)  # (J', 25)
+    out = np.empty((len(images), frames, NUM_JOINTS, 3), dtype=np.float32)  # (N, frames, 25, 3)
+    # A block of images at a time: every step is per image, and an evaluation's 2500 images would
+    # otherwise make several image-sized temporaries (the time then goes to fresh memory).
+    for i in range(0, len(images), _DECODE_BLOCK):
+        block = images[i:i + _DECODE_BLOCK].astype(np.float32, copy=False)  # (n, 3, H, W)
+        img = scaler.inverse(block.transpose(0, 2, 3, 1))  # (n, H, W, 3)
+        img = resize_bilinear(img, (frames, order.size))  # (n, frames, J', 3)
+        out[i:i + _DECODE_BLOCK] = (img.swapaxes(-1, -2) @ avg).swapaxes(-1, -2)  # (n, frames, 25, 3)
+    return out
 
 
 def round_trip_error_mm(sequences, scaler, order=TSSI_ORDER, frames=FRAMES, size=SIZE):

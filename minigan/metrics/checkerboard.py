@@ -22,6 +22,8 @@ untrained ConvTranspose generator puts ~0.3 of its energy there.
 """
 import numpy as np
 
+_BLOCK_BYTES = 1 << 23  # complex spectra per block of images (8 MB)
+
 
 def nyquist_bins(n):
     """The DFT bins of a length-`n` axis nearest period 2: `[n // 2]` (n even) or the two around n / 2."""
@@ -36,19 +38,25 @@ def checkerboard_energy(images):
     Shapes:
         images: (N, C, H, W), H, W >= 2 -> (N,) float64 in [0, 1]; 0 for an image with no energy
     """
-    x = np.asarray(images, dtype=np.float64)
+    x = np.asarray(images)  # cast to float64 a block at a time, below
     if x.ndim != 4:
         raise ValueError(f"checkerboard_energy: expected images of shape (N, C, H, W), got {x.shape}")
     N, C, H, W = x.shape
     rows, cols = nyquist_bins(H), nyquist_bins(W)
-    x = x - x.mean(axis=(2, 3), keepdims=True)  # (N, C, H, W): the DC bin is now empty
-    power = np.abs(np.fft.fft2(x)) ** 2  # (N, C, H, W) over the last two axes
-    power = power.sum(axis=1)  # (N, H, W): one spectrum per image, channels pooled
-    total = power.sum(axis=(1, 2))  # (N,)
     mask = np.zeros((H, W), dtype=bool)
     mask[rows, :] = True  # alternates along the height, any frequency along the width
     mask[:, cols] = True  # alternates along the width
-    at_period_2 = power[:, mask].sum(axis=1)  # (N,)
+    total, at_period_2 = np.empty(N), np.empty(N)  # (N,) each
+    # A block of images at a time: each image's share is its own, and the complex spectra of all
+    # 2500 images of an evaluation (0.5 GB) would cost more in fresh memory than in the FFTs.
+    step = max(1, _BLOCK_BYTES // (16 * C * H * W))
+    for i in range(0, N, step):
+        xb = np.asarray(x[i:i + step], dtype=np.float64)  # (n, C, H, W)
+        xb = xb - xb.mean(axis=(2, 3), keepdims=True)  # the DC bin is now empty
+        power = np.abs(np.fft.fft2(xb)) ** 2  # (n, C, H, W) over the last two axes
+        power = power.sum(axis=1)  # (n, H, W): one spectrum per image, channels pooled
+        total[i:i + step] = power.sum(axis=(1, 2))
+        at_period_2[i:i + step] = power[:, mask].sum(axis=1)
     # Round-off leaves ~1e-30 of energy in a constant image; below this it counts as none.
     tiny = 1e-20 * H * W * C
     return np.where(total > tiny, at_period_2 / np.maximum(total, tiny), 0.0)

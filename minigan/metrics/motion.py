@@ -42,10 +42,24 @@ def bone_length_consistency(seqs):
     }
 
 
+_SPEED_SEQUENCES = 64  # sequences per step of `joint_speeds`: ~10 MB of temporaries, not image-sized ones
+
+
 def joint_speeds(seqs, fps=FPS):
-    """Speed of every joint between consecutive frames, in m/s. Shapes: (N, T, 25, 3) -> (N, T-1, 25)."""
+    """Speed of every joint between consecutive frames, in m/s. Shapes: (N, T, 25, 3) -> (N, T-1, 25).
+
+    `norm(diff(seqs, axis=1), axis=-1) * fps`, summed in the norm's order, a block of sequences at a
+    time (see `minigan.skeleton.bone_lengths`: the same two reasons).
+    """
     seqs = _check_sequences("joint_speeds", seqs)
-    return np.linalg.norm(np.diff(seqs, axis=1), axis=-1) * fps  # (N, T-1, 25)
+    N, T = seqs.shape[:2]
+    v = np.empty((N, T - 1, 25), dtype=seqs.dtype)  # (N, T-1, 25)
+    for i in range(0, N, _SPEED_SEQUENCES):
+        d = seqs[i:i + _SPEED_SEQUENCES, 1:] - seqs[i:i + _SPEED_SEQUENCES, :-1]  # (n, T-1, 25, 3)
+        block = v[i:i + _SPEED_SEQUENCES]
+        np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] + d[..., 2] * d[..., 2], out=block)
+        block *= fps
+    return v
 
 
 def joint_speed_stats(seqs, fps=FPS):
@@ -63,5 +77,6 @@ def joint_speed_stats(seqs, fps=FPS):
 
 def motion_quality(seqs, fps=FPS):
     """Bone-length consistency and joint speed statistics in one dict."""
+    seqs = _check_sequences("motion_quality", seqs)  # one float64 copy for both, not one each
     bones = bone_length_consistency(seqs)
     return {"bone_std_cm": bones["std_cm"], "bone_cv": bones["cv"], **joint_speed_stats(seqs, fps)}
