@@ -71,13 +71,20 @@ def action_name(action):
 _BONE_ROWS = 1 << 14  # skeletons (frames) per step of `bone_lengths`: ~10 MB of float64 temporaries
 
 
+def xyz_norm(d, out=None):
+    """Lengths of 3-vectors: `(..., 3)` -> `(..., )`, the same numbers as `np.linalg.norm(d, axis=-1)`.
+
+    Summed in the norm's order (x^2 + y^2, then + z^2) with two adds: numpy's reduction over an axis
+    of 3 values runs its loop 3 values at a time (measured 30x slower on an evaluation's 6 M bones).
+    """
+    return np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] + d[..., 2] * d[..., 2], out=out)
+
+
 def bone_lengths(seq):
     """Lengths of the 24 bones: `(..., 25, 3)` -> `(..., 24)`, in the units of `seq`.
 
-    The same numbers as `np.linalg.norm(child - parent, axis=-1)`, summed in its order (x^2 + y^2,
-    then + z^2), but computed a block of frames at a time: the evaluation's 2500 x 100 skeletons
-    would otherwise make several image-sized temporaries, and a norm over an axis of 3 runs numpy's
-    reduction 3 values at a time (measured 30x slower than the two adds).
+    The same numbers as `np.linalg.norm(child - parent, axis=-1)` (`xyz_norm`), a block of frames at
+    a time: the evaluation's 2500 x 100 skeletons would otherwise make several image-sized temporaries.
     """
     seq = np.asarray(seq)
     if seq.shape[-2:] != (NUM_JOINTS, 3):
@@ -90,6 +97,5 @@ def bone_lengths(seq):
     for i in range(0, len(flat), _BONE_ROWS):
         block = flat[i:i + _BONE_ROWS]
         d = block[:, BONES[:, 0]] - block[:, BONES[:, 1]]  # (m, 24, 3) child - parent
-        out[:, i:i + _BONE_ROWS] = np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1]
-                                           + d[..., 2] * d[..., 2]).T  # (24, m)
+        out[:, i:i + _BONE_ROWS] = xyz_norm(d).T  # (24, m)
     return out.T.reshape(seq.shape[:-2] + (len(BONES),))  # (..., 24), a view

@@ -16,6 +16,14 @@ def sequences():
     return walk + rng.normal(0, 0.3, (7, 1, 25, 3))
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_xyz_norm_is_numpys_norm(dtype):
+    d = np.random.default_rng(3).normal(0, 1, (1000, 7, 3)).astype(dtype)
+    got = skeleton.xyz_norm(d)
+    assert got.dtype == dtype
+    np.testing.assert_array_equal(got, np.linalg.norm(d, axis=-1))
+
+
 def _norm_lengths(seq):
     return np.linalg.norm(seq[..., BONES[:, 0], :] - seq[..., BONES[:, 1], :], axis=-1)
 

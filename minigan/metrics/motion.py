@@ -8,7 +8,7 @@ decoding error enters both numbers.
 """
 import numpy as np
 
-from minigan.skeleton import bone_lengths
+from minigan.skeleton import bone_lengths, xyz_norm
 
 FPS = 30  # NTU RGB+D's Kinect v2 frame rate
 
@@ -48,8 +48,8 @@ _SPEED_SEQUENCES = 64  # sequences per step of `joint_speeds`: ~10 MB of tempora
 def joint_speeds(seqs, fps=FPS):
     """Speed of every joint between consecutive frames, in m/s. Shapes: (N, T, 25, 3) -> (N, T-1, 25).
 
-    `norm(diff(seqs, axis=1), axis=-1) * fps`, summed in the norm's order, a block of sequences at a
-    time (see `minigan.skeleton.bone_lengths`: the same two reasons).
+    `norm(diff(seqs, axis=1), axis=-1) * fps` (`minigan.skeleton.xyz_norm`), a block of sequences at
+    a time, so that no temporary is the size of all the sequences.
     """
     seqs = _check_sequences("joint_speeds", seqs)
     N, T = seqs.shape[:2]
@@ -57,7 +57,7 @@ def joint_speeds(seqs, fps=FPS):
     for i in range(0, N, _SPEED_SEQUENCES):
         d = seqs[i:i + _SPEED_SEQUENCES, 1:] - seqs[i:i + _SPEED_SEQUENCES, :-1]  # (n, T-1, 25, 3)
         block = v[i:i + _SPEED_SEQUENCES]
-        np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] + d[..., 2] * d[..., 2], out=block)
+        xyz_norm(d, out=block)
         block *= fps
     return v
 
