@@ -205,8 +205,9 @@ def format_table(results):
     lines.append(f"generated: {gen['samples']} samples ({results['config']['n_per_class']} per class); "
                  f"real: {n_real if n_real else 'no'} test samples vs "
                  f"{results['config']['train_samples']} training samples")
-    if _truncation_note(results):
-        lines.append(_truncation_note(results))
+    note = _truncation_note(results)
+    if note:
+        lines.append(note)
     if results.get("generated_rigid"):
         lines += ["", f"{'rigid decoding (not in the paper)':<44s} {'rigid':>10s} "
                       f"{'generated':>10s} {'real':>10s}"]
@@ -222,8 +223,9 @@ def format_markdown(results):
     for name, g, r in _summary_rows(gen, real):
         spec = ".3f" if name == "recognition accuracy" else ".3g"
         lines.append(f"| {name} | {_fmt(g, spec)} | {_fmt(r, spec)} |")
-    if _truncation_note(results):
-        lines += ["", _truncation_note(results) + "."]
+    note = _truncation_note(results)
+    if note:
+        lines += ["", note + "."]
     if results.get("generated_rigid"):
         lines += ["", "| metric, rigid decoding (post-processing, not in the paper) | generated, rigid "
                       "| generated | real (test vs train) |", "|---|---|---|---|"]
