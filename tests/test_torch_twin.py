@@ -12,7 +12,6 @@ CODEC = Codec(actions=[1, 2, 3, 4, 5], class_names=list("abcde"), scaler=Scaler(
 
 VARIANTS = {
     "tiny": dict(name="tiny", width=16, d_width=4, dim_z=8),
-    "tiny-noise": dict(name="tiny", width=16, d_width=4, dim_z=8, g_noise=True),
     "convtranspose": dict(name="paper", width=16, d_width=4, dim_z=8, generator="convtranspose"),
     "nearest-float64": dict(name="paper", width=16, d_width=4, dim_z=8, upsample="nearest", dtype="float64"),
 }

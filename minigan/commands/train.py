@@ -62,9 +62,6 @@ def add_training_options(parser):
                    help="G's output re-made along the kinematic tree with bones that keep their length: "
                         "each sequence's own mean length or the training data's (not in the paper; "
                         "paper: off)")
-    g.add_argument("--g-noise", action=argparse.BooleanOptionalAction, default=None,
-                   help="add noise with a learned scale per channel to G's output, each code's own "
-                        "(StyleGAN's noise inputs, at the output only; not in the paper; paper: off)")
     g.add_argument("--n-per-class", type=int, help="synthetic samples per action when no --data is given")
     g.add_argument("--evaluate-every", type=int, help="run the evaluation every N epochs (0: never)")
     parser.add_argument("--classifier", metavar="PATH.npz",
@@ -88,7 +85,6 @@ def config_from_args(args, preset):
         sample_every=args.sample_every, d_projection=args.d_projection, ema=args.ema, g_labels=args.g_labels,
         d_mbstd=args.d_mbstd, bone_weight=args.bone_weight, d_mismatch=args.d_mismatch,
         g_mode_seeking=args.g_mode_seeking, g_kinematic=args.g_kinematic, keep_every=args.keep_every,
-        g_noise=args.g_noise,
     )
 
 
@@ -133,7 +129,7 @@ def run_training(config, out, resume=False, progress=True, classifier=None, eval
 RESUME_CHANGES = ("epochs", "sample_every", "evaluate_every", "keep_every")
 OPTIONS = ("batch_size", "lr", "beta1", "seed", "width", "d_width", "dim_z", "generator", "upsample",
            "n_per_class", "d_projection", "ema", "g_labels", "d_mbstd", "bone_weight", "d_mismatch",
-           "g_mode_seeking", "g_kinematic", "g_noise", "epochs",
+           "g_mode_seeking", "g_kinematic", "epochs",
            "sample_every", "evaluate_every", "keep_every")
 
 

@@ -12,7 +12,6 @@ and halve the channels (width -> width/2 -> width/4 -> width/8); block 4 maps to
 State-dict keys: `project.weight`, then `blocks.<b>.<layer>.<name>` (b = 0..3), the same tree as
 a torch module with children `project` (nn.Conv2d), `reshape` and `blocks` (nn.Sequential of
 nn.Sequential), so `torch_model.load_state_dict({k: torch.from_numpy(v) ...})` works unchanged.
-With output noise (an option, `noise=True`) the last key is `noise.weight`, the scale per channel.
 """
 import functools
 
@@ -33,8 +32,6 @@ from ..nn import (
     Upsample,
     check_input,
 )
-from ..nn.noise import NoiseInjection
-from .code_noise import code_noise
 from .init import dcgan_init
 from .kinematic import KinematicOutput
 
@@ -94,7 +91,7 @@ class _ConditionalGenerator(Module):
         resolution 4 -> 8 -> 16 -> 32 -> 64, channels width -> width/2 -> width/4 -> width/8 -> 3
     """
 
-    def __init__(self, dim_z, num_classes, width, make_block, rng, dtype, kinematic=None, noise=False):
+    def __init__(self, dim_z, num_classes, width, make_block, rng, dtype, kinematic=None):
         super().__init__()
         _check_sizes(type(self).__name__, dim_z, num_classes, width)
         rng = rng_or_default(rng)
@@ -113,10 +110,6 @@ class _ConditionalGenerator(Module):
         # Bones that keep their length over time, after the tanh (`kinematic.py`; an option, "own" or
         # "data"): no parameters, so the state dict is the paper's.
         self.kinematic = KinematicOutput(kinematic) if kinematic else None
-        # Noise added to the output with a learned scale per channel, each code's own (`code_noise.py`;
-        # an option): the jitter of a sensor, which the layers above, smooth in time, do not make.
-        # Its weight starts at zero and draws nothing from `rng`, so every other weight is unchanged.
-        self.noise = NoiseInjection(IMAGE_CHANNELS, dtype=dtype) if noise else None
 
     @property
     def dtype(self):
@@ -126,11 +119,7 @@ class _ConditionalGenerator(Module):
     def config(self):
         """The constructor arguments, to rebuild the model from a checkpoint."""
         config = {"dim_z": self.dim_z, "num_classes": self.num_classes, "width": self.width}
-        if self.kinematic is not None:
-            config["kinematic"] = self.kinematic.lengths
-        if self.noise is not None:
-            config["noise"] = True
-        return config
+        return {**config, "kinematic": self.kinematic.lengths} if self.kinematic is not None else config
 
     def one_hot(self, labels):
         """(N,) class indices -> (N, num_classes) one-hot rows in the parameters' dtype."""
@@ -151,8 +140,6 @@ class _ConditionalGenerator(Module):
         out = self._run_blocks(h, labels)  # (N, 3, 64, 64)
         if self.kinematic is not None:
             out = self.kinematic(out, self.codec)  # (N, 3, 64, 64), no longer bounded by the tanh
-        if self.noise is not None:
-            out = self.noise(out, code_noise(z, out.shape[1:], out.dtype))  # (N, 3, 64, 64)
         self._keep_cache(out.shape)
         return out
 
@@ -166,8 +153,6 @@ class _ConditionalGenerator(Module):
             raise ValueError(
                 f"{type(self).__name__}.backward: expected dout of shape {out_shape}, got {np.shape(dout)}"
             )
-        if self.noise is not None:
-            dout = self.noise.backward(dout)  # (N, 3, 64, 64)
         if self.kinematic is not None:
             dout = self.kinematic.backward(dout)  # (N, 3, 64, 64)
         dh = self.blocks.backward(dout)  # (N, width, 4, 4)
@@ -192,11 +177,11 @@ class Generator(_ConditionalGenerator):
     """
 
     def __init__(self, dim_z=100, num_classes=60, width=512, upsample="bilinear", *, rng=None,
-                 dtype=np.float32, kinematic=None, noise=False):
+                 dtype=np.float32, kinematic=None):
         if upsample not in ("bilinear", "nearest"):
             raise ValueError(f"Generator: upsample must be 'bilinear' or 'nearest', got {upsample!r}")
         block = functools.partial(upsample_block, mode=upsample)
-        super().__init__(dim_z, num_classes, width, block, rng, dtype, kinematic, noise)
+        super().__init__(dim_z, num_classes, width, block, rng, dtype, kinematic)
         self.upsample = upsample
 
     @property
@@ -214,6 +199,5 @@ class ConvTransposeGenerator(_ConditionalGenerator):
         z (N, dim_z), labels (N,) -> images (N, 3, 64, 64); H' = (H - 1) * 2 - 2 * 1 + 4 = 2H
     """
 
-    def __init__(self, dim_z=100, num_classes=60, width=512, *, rng=None, dtype=np.float32, kinematic=None,
-                 noise=False):
-        super().__init__(dim_z, num_classes, width, deconv_block, rng, dtype, kinematic, noise)
+    def __init__(self, dim_z=100, num_classes=60, width=512, *, rng=None, dtype=np.float32, kinematic=None):
+        super().__init__(dim_z, num_classes, width, deconv_block, rng, dtype, kinematic)

@@ -19,7 +19,6 @@ import numpy as np
 
 from minigan.data.codec import codec_from_info
 
-from .code_noise import code_noise
 from .discriminator import Discriminator
 from .generator import ConvTransposeGenerator
 from .kinematic import EPS as KINEMATIC_EPS
@@ -38,13 +37,11 @@ def torch_kinematic(torch, x, a, P, AE, half_span, lengths=None):
 
 
 def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", deconv=False, labelled=False,
-                    kinematic=None, noise=False):
+                    kinematic=None):
     """The twin of `Generator` (`deconv=True`: of `ConvTransposeGenerator`; `labelled=True`: of
     `LabelledGenerator`, whose block convolutions also read the one-hot label planes). `kinematic`:
     the matrices of `kinematic.kinematic_matrices` for a generator with a kinematic output (they are
-    buffers outside the state dict, as minigan keeps them outside its own). `noise=True`: with output
-    noise, each code's own (`code_noise`, drawn by numpy from the code's bits, so the twin adds the
-    very noise minigan adds) times the learned `noise.weight` (3,).
+    buffers outside the state dict, as minigan keeps them outside its own).
 
     Shapes: forward(z (N, dim_z), labels (N,) int64) -> (N, 3, 64, 64) in [-1, 1] (a little beyond
     with a kinematic output).
@@ -74,19 +71,13 @@ def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", decon
                 self.register_buffer(f"kinematic_{name}",
                                      None if value is None else torch.from_numpy(np.array(value)),
                                      persistent=False)
-            if noise:
-                self.noise = nn.Module()
-                self.noise.weight = nn.Parameter(torch.zeros(3))
 
         def forward(self, z, labels):
             h = self._images(z, labels)  # (N, 3, 64, 64)
-            if self.kinematic:
-                h = torch_kinematic(torch, h, self.kinematic_a, self.kinematic_P, self.kinematic_AE,
-                                    self.kinematic_half_span, self.kinematic_lengths)
-            if not noise:
+            if not self.kinematic:
                 return h
-            e = code_noise(z.detach().cpu().numpy(), h.shape[1:], np.dtype(str(z.dtype).split(".")[-1]))
-            return h + self.noise.weight[None, :, None, None] * torch.from_numpy(e).to(h.device)
+            return torch_kinematic(torch, h, self.kinematic_a, self.kinematic_P, self.kinematic_AE,
+                                   self.kinematic_half_span, self.kinematic_lengths)
 
         def _images(self, z, labels):
             y = nn.functional.one_hot(labels, num_classes).to(z.dtype)
@@ -179,7 +170,7 @@ def twins_of_config(torch, config, num_classes, data=None):
         kinematic = codec_matrices(codec, config.g_kinematic, codec.size, np.dtype(config.dtype))
     G = torch_generator(torch, config.dim_z, num_classes, config.width, upsample=config.upsample,
                         deconv=config.generator == "convtranspose", labelled=config.g_labels,
-                        kinematic=kinematic, noise=config.g_noise)
+                        kinematic=kinematic)
     D = torch_discriminator(torch, num_classes, config.d_width, projection=config.d_projection,
                             minibatch_std=config.d_mbstd)
     dtype = getattr(torch, config.dtype)
@@ -200,8 +191,7 @@ def twin_of(torch, model):
         twin = torch_generator(torch, model.dim_z, model.num_classes, model.width,
                                upsample=getattr(model, "upsample", "bilinear"),
                                deconv=isinstance(model, ConvTransposeGenerator),
-                               labelled=isinstance(model, LabelledGenerator), kinematic=kinematic,
-                               noise=model.noise is not None)
+                               labelled=isinstance(model, LabelledGenerator), kinematic=kinematic)
     twin = twin.to(torch.float64 if model.dtype == np.float64 else torch.float32)
     twin.load_state_dict({k: torch.from_numpy(v) for k, v in model.state_dict().items()})
     return twin

@@ -48,7 +48,6 @@ class TrainConfig:
     g_mode_seeking: float = 0.0  # weight of the mode-seeking term in G's loss (`mode_seeking.py`); 0: off
     g_kinematic: str = "off"  # G's output through bones that keep their length: "own" or "data" lengths
     # (`models/kinematic.py`); "off"
-    g_noise: bool = False  # noise with a learned scale per channel on G's output (`models/code_noise.py`)
     keep_every: int = 0  # epochs between kept snapshot checkpoints (`snapshots.py`); 0: keep none
 
     def __post_init__(self):
