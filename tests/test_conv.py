@@ -291,3 +291,21 @@ def test_backward_skips_the_gradients_not_asked_for(rng, case):
     assert dx_only[1] is None and dx_only[2] is None and dw_only[0] is None
     np.testing.assert_allclose(dw_only[1], dw, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(dw_only[2], db, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("chunk_bytes", [None, 1])
+def test_backward_with_or_without_the_weight_gradient_gives_the_same_bits(rng, monkeypatch, chunk_bytes):
+    # D's backward in G's step skips its weight gradients; a hand-written step that computes them
+    # must still give G the same input gradient, to the last bit (notebook 03 checks it). In float32
+    # at a tiny D block's shape: there, on an AVX2 machine with two BLAS threads, a product with 18
+    # more columns split its columns elsewhere and rounded some differently (measured), so both
+    # paths must cut dy into the same chunks. chunk_bytes=1: the smallest chunks, many of them.
+    if chunk_bytes:
+        monkeypatch.setattr(conv_grid, "_CHUNK_BYTES", chunk_bytes)
+    x = rng.standard_normal((64, 8, 32, 32)).astype(np.float32)
+    w = rng.standard_normal((16, 8, 4, 4)).astype(np.float32)
+    out, cache = conv2d_forward(x, w, None, 2, 1)
+    dout = rng.standard_normal(out.shape).astype(np.float32)
+    dx, dw, _ = conv2d_backward(dout, cache)
+    np.testing.assert_array_equal(conv2d_backward(dout, cache, weight_grad=False)[0], dx)
+    np.testing.assert_array_equal(conv2d_backward(dout, cache, input_grad=False)[1], dw)

@@ -88,9 +88,16 @@ def test_sample_without_codec_is_a_clear_error(generator):
 
 
 def test_given_z_is_used_and_checked(generator):
-    z = np.zeros((2, 4), np.float32)
-    images = generate_images(generator, [1, 1], z=z)
-    assert np.array_equal(images[0], images[1])
+    z = np.stack([np.zeros(4, np.float32), np.ones(4, np.float32), np.zeros(4, np.float32)])  # (3, 4)
+    images = generate_images(generator, [1, 1, 1], z=z)
+    with generator.modes_kept():
+        generator.eval()
+        direct = generator(z, np.array([1, 1, 1]))
+    np.testing.assert_array_equal(images, direct)  # the codes given, in eval mode, in their order
+    assert np.abs(images[1] - images[0]).max() > 1e-2  # another code, another image
+    # The same code twice: the same image up to float32 rounding, not to the bit: a BLAS product
+    # may round a column by its position in the call (seen with OpenBLAS on an AVX2 CPU, ~1 ulp).
+    np.testing.assert_allclose(images[2], images[0], rtol=0, atol=1e-6)
     with pytest.raises(ValueError, match=r"expected z of shape \(2, 4\)"):
         generate_images(generator, [1, 1], z=np.zeros((2, 5)))
 

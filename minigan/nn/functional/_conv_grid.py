@@ -247,7 +247,11 @@ def grid_input_grad(dy_flat, kernels, g):
     dx = np.zeros((Cg, M + L + M), dtype=dy_flat.dtype)
     if F < Cg:  # shift dy (im2col with negated offsets), one product per chunk
         w_stacked = kernels.reshape(K * F, Cg)  # rows (k, f)
-        for q0, q1, dy_cols in _shifted_dy(dy_flat, g, L):
+        # Columns up to L + margin (those past L land in dx's margin), the chunks `grid_backward`
+        # cuts for both gradients: a product with other column counts can round some columns
+        # differently (BLAS on AVX2, measured), and a step with or without D's weight gradients
+        # must give G the same bits.
+        for q0, q1, dy_cols in _shifted_dy(dy_flat, g, L + M):
             np.matmul(w_stacked.T, dy_cols, out=dx[:, M + q0:M + q1])  # (Cg, m)
     else:  # col2im: one product per chunk, then K shifted adds into dx
         w_wide_t = np.ascontiguousarray(kernels.transpose(0, 2, 1)).reshape(K * Cg, F)  # rows (k, c)
