@@ -140,3 +140,22 @@ def test_the_options_beyond_the_paper_reach_the_config(capsys, tmp_path):
     assert ck.config["d_projection"] is True and ck.config["ema"] == 0.99 and ck.generator_avg is not None
     _one_line_error(capsys, ["train", *SMALL, "--ema", "1", "--out", str(tmp_path / "bad")],
                     "ema must lie in [0, 1)")
+
+
+def test_g_channels_train_sample_and_resume(capsys, tmp_path):
+    run = tmp_path / "run"
+    assert main(["train", *SMALL, "--g-channels", "8,12,2,4", "--out", str(run)]) == 0
+    capsys.readouterr()
+    from minigan.train import load_checkpoint
+    from minigan.train.build import load_generator
+    ck = load_checkpoint(run)
+    assert ck.config["g_channels"] == [8, 12, 2, 4] and ck.config["width"] == 8
+    assert load_generator(run).channels == (8, 12, 2, 4)  # rebuilt from the checkpoint's config
+    assert main(["sample", "--checkpoint", str(run), "--action", "23", "--n", "1",
+                 "--out", str(tmp_path / "s")]) == 0
+    _one_line_error(capsys, ["train", "--resume", str(run), "--g-channels", "8,4,2,1"],
+                    "--g-channels (8, 4, 2, 1) (the run's: (8, 12, 2, 4))")
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--g-channels", "8,4", "--out", str(tmp_path / "x")])
+    assert exc.value.code == 2
+    assert "expected four positive integers such as 160,80,16,8, got '8,4'" in capsys.readouterr().err

@@ -1,5 +1,6 @@
 """The generator with the label in every block (the paper's further work): torch twin, gradcheck."""
 import numpy as np
+import pytest
 from twin_checks import assert_parameter_grads_match, random_affine
 
 from minigan.models import Generator
@@ -16,8 +17,10 @@ def test_state_dict_has_the_generators_keys_with_label_channels():
     assert labelled["blocks.3.2.weight"].shape == (3, 2 + 3, 3, 3)
 
 
-def test_labelled_generator_matches_torch(torch, rng):
-    G = LabelledGenerator(dim_z=5, num_classes=3, width=16, rng=np.random.default_rng(2)).double()
+@pytest.mark.parametrize("channels", [None, (16, 12, 2, 4)])
+def test_labelled_generator_matches_torch(torch, rng, channels):
+    G = LabelledGenerator(dim_z=5, num_classes=3, width=16, channels=channels,
+                          rng=np.random.default_rng(2)).double()
     random_affine(G, rng)
     twin = twin_of(torch, G)
     z = rng.standard_normal((6, 5))

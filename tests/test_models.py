@@ -225,7 +225,10 @@ def test_label_conv_equals_conv_of_the_explicit_label_map(rng, N, H, W, stride, 
 
 # -- torch twins --------------------------------------------------------------------------------
 @pytest.mark.parametrize("make", [Generator, ConvTransposeGenerator,
-                                  lambda **kw: Generator(upsample="nearest", **kw)])
+                                  lambda **kw: Generator(upsample="nearest", **kw),
+                                  lambda **kw: Generator(channels=(32, 24, 4, 8), **kw),
+                                  lambda **kw: ConvTransposeGenerator(channels=(32, 8, 12, 4), **kw)],
+                         ids=["upsample", "convtranspose", "nearest", "channels", "convtranspose-channels"])
 def test_generator_forward_and_backward_match_torch(torch, rng, make):
     G = make(num_classes=5, width=32).double()
     twin = twin_of(torch, G)
@@ -355,3 +358,24 @@ def test_discriminator_without_input_grad_gives_the_same_parameter_grads(rng):
     assert D.backward(dprob, input_grad=False) is None
     for p, g in zip(D.parameters(), grads):
         np.testing.assert_array_equal(p.grad, g)
+
+
+def test_generator_channels_replace_the_halving():
+    G = Generator(dim_z=4, num_classes=5, width=32, channels=(32, 24, 4, 8), rng=np.random.default_rng(0))
+    convs = [m for m in G.blocks.modules() if isinstance(m, Conv2d)]
+    assert [(c.in_channels, c.out_channels) for c in convs] == [(32, 24), (24, 4), (4, 8), (8, 3)]
+    assert G.config["channels"] == [32, 24, 4, 8] and "channels=(32, 24, 4, 8)" in G.extra_repr()
+    assert G(np.zeros((2, 4), np.float32), np.array([0, 4])).shape == (2, 3, 64, 64)
+    # The paper's halving: no "channels" in the config, so its checkpoints read as before.
+    plain = Generator(dim_z=4, num_classes=5, width=32)
+    assert plain.channels == (32, 16, 8, 4) and "channels" not in plain.config
+    assert Generator(**plain.config).channels == plain.channels
+    assert Generator(**G.config).channels == G.channels
+
+
+@pytest.mark.parametrize("channels, message", [((32, 16, 8), "be four positive integers"),
+                                               ((32, 16, 0, 4), "be four positive integers"),
+                                               ((64, 16, 8, 4), r"start at the width \(32\)")])
+def test_bad_generator_channels_are_named(channels, message):
+    with pytest.raises(ValueError, match="Generator: channels must " + message):
+        Generator(num_classes=5, width=32, channels=channels)

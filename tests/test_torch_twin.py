@@ -14,6 +14,7 @@ VARIANTS = {
     "tiny": dict(name="tiny", width=16, d_width=4, dim_z=8),
     "convtranspose": dict(name="paper", width=16, d_width=4, dim_z=8, generator="convtranspose"),
     "nearest-float64": dict(name="paper", width=16, d_width=4, dim_z=8, upsample="nearest", dtype="float64"),
+    "tiny-channels": dict(name="tiny", d_width=4, dim_z=8, g_channels=(24, 12, 4, 2)),
 }
 
 

@@ -62,6 +62,10 @@ def add_training_options(parser):
                    help="G's output re-made along the kinematic tree with bones that keep their length: "
                         "each sequence's own mean length or the training data's (not in the paper; "
                         "paper: off)")
+    g.add_argument("--g-channels", type=_channel_list, metavar="C0,C1,C2,C3",
+                   help="the input channels of G's four blocks instead of width, width/2, width/4, "
+                        "width/8 (not in the paper; e.g. 160,80,16,8: wide where the maps are small); "
+                        "C0 is the width")
     g.add_argument("--n-per-class", type=int, help="synthetic samples per action when no --data is given")
     g.add_argument("--evaluate-every", type=int, help="run the evaluation every N epochs (0: never)")
     parser.add_argument("--classifier", metavar="PATH.npz",
@@ -77,6 +81,17 @@ def add_training_options(parser):
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
+def _channel_list(text):
+    """'160,80,16,8' -> (160, 80, 16, 8), for --g-channels."""
+    try:
+        channels = tuple(int(part) for part in text.split(","))
+    except ValueError:
+        channels = ()
+    if len(channels) != 4 or min(channels) < 1:
+        raise argparse.ArgumentTypeError(f"expected four positive integers such as 160,80,16,8, got {text!r}")
+    return channels
+
+
 def config_from_args(args, preset):
     return get_preset(
         preset, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, beta1=args.beta1, seed=args.seed,
@@ -85,6 +100,7 @@ def config_from_args(args, preset):
         sample_every=args.sample_every, d_projection=args.d_projection, ema=args.ema, g_labels=args.g_labels,
         d_mbstd=args.d_mbstd, bone_weight=args.bone_weight, d_mismatch=args.d_mismatch,
         g_mode_seeking=args.g_mode_seeking, g_kinematic=args.g_kinematic, keep_every=args.keep_every,
+        g_channels=args.g_channels,
     )
 
 
@@ -129,7 +145,7 @@ def run_training(config, out, resume=False, progress=True, classifier=None, eval
 RESUME_CHANGES = ("epochs", "sample_every", "evaluate_every", "keep_every")
 OPTIONS = ("batch_size", "lr", "beta1", "seed", "width", "d_width", "dim_z", "generator", "upsample",
            "n_per_class", "d_projection", "ema", "g_labels", "d_mbstd", "bone_weight", "d_mismatch",
-           "g_mode_seeking", "g_kinematic", "epochs",
+           "g_mode_seeking", "g_kinematic", "g_channels", "epochs",
            "sample_every", "evaluate_every", "keep_every")
 
 

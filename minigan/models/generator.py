@@ -8,6 +8,8 @@
 `ConvTransposeGenerator` doubles with `ConvTranspose2d(4, stride 2, padding 1)`, the original
 DC-GAN layer that the paper compares against (section 4.3). Blocks 1-3 end in BatchNorm2d + ReLU
 and halve the channels (width -> width/2 -> width/4 -> width/8); block 4 maps to 3 channels + Tanh.
+`channels=(c0, c1, c2, c3)` replaces that halving by any four widths (an option, not the paper's:
+e.g. (160, 80, 16, 8), wide where the maps are small and narrow where they are large).
 
 State-dict keys: `project.weight`, then `blocks.<b>.<layer>.<name>` (b = 0..3), the same tree as
 a torch module with children `project` (nn.Conv2d), `reshape` and `blocks` (nn.Sequential of
@@ -63,6 +65,19 @@ def _check_sizes(name, dim_z, num_classes, width):
         raise ValueError(f"{name}: width must be a multiple of 8 (it is halved three times), got {width}")
 
 
+def block_channels(name, width, channels=None):
+    """The input channels of the four blocks: (width, width/2, width/4, width/8), or `channels`."""
+    if channels is None:
+        return (width, width // 2, width // 4, width // 8)
+    channels = tuple(channels)
+    if len(channels) != 4 or not all(isinstance(c, (int, np.integer)) and c >= 1 for c in channels):
+        raise ValueError(f"{name}: channels must be four positive integers (the input channels of the "
+                         f"four blocks, e.g. (160, 80, 16, 8)), got {channels!r}")
+    if channels[0] != width:
+        raise ValueError(f"{name}: channels must start at the width ({width}), got {channels!r}")
+    return tuple(int(c) for c in channels)
+
+
 def upsample_block(in_channels, out_channels, last, *, mode, rng, dtype):
     """Upsample(x2) -> ReflectionPad2d(1) -> Conv2d(3x3, no bias) -> BatchNorm2d + ReLU (Tanh when `last`)."""
     layers = [
@@ -89,18 +104,21 @@ class _ConditionalGenerator(Module):
         z (N, dim_z), labels (N,) int in [0, num_classes) -> images (N, 3, 64, 64) in (-1, 1)
         (a kinematic output re-encodes the tanh image: a little beyond it is possible)
         resolution 4 -> 8 -> 16 -> 32 -> 64, channels width -> width/2 -> width/4 -> width/8 -> 3
+        (or channels[0] -> ... -> channels[3] -> 3)
     """
 
-    def __init__(self, dim_z, num_classes, width, make_block, rng, dtype, kinematic=None):
+    def __init__(self, dim_z, num_classes, width, make_block, rng, dtype, kinematic=None, channels=None):
         super().__init__()
         _check_sizes(type(self).__name__, dim_z, num_classes, width)
         rng = rng_or_default(rng)
         self.dim_z, self.num_classes, self.width = int(dim_z), int(num_classes), int(width)
+        self.channels = block_channels(type(self).__name__, self.width, channels)  # (4,)
+        self._custom_channels = channels is not None
         # A 1x1 conv on a 1x1 map is a linear layer; a conv keeps torch's weight shape (16w, dim_z + C, 1, 1).
         self.project = Conv2d(self.dim_z + self.num_classes, 16 * self.width, 1, bias=False, rng=rng,
                               dtype=dtype)
         self.reshape = Reshape(self.width, 4, 4)
-        channels = [self.width, self.width // 2, self.width // 4, self.width // 8, IMAGE_CHANNELS]
+        channels = list(self.channels) + [IMAGE_CHANNELS]
         self.blocks = Sequential(
             *[make_block(channels[i], channels[i + 1], i == 3, rng=rng, dtype=dtype) for i in range(4)]
         )
@@ -119,6 +137,8 @@ class _ConditionalGenerator(Module):
     def config(self):
         """The constructor arguments, to rebuild the model from a checkpoint."""
         config = {"dim_z": self.dim_z, "num_classes": self.num_classes, "width": self.width}
+        if self._custom_channels:  # only then: a checkpoint of the paper's halving keeps its config
+            config["channels"] = list(self.channels)
         return {**config, "kinematic": self.kinematic.lengths} if self.kinematic is not None else config
 
     def one_hot(self, labels):
@@ -162,7 +182,8 @@ class _ConditionalGenerator(Module):
         return np.ascontiguousarray(dh[:, : self.dim_z, 0, 0])  # (N, dim_z)
 
     def extra_repr(self):
-        return f"dim_z={self.dim_z}, num_classes={self.num_classes}, width={self.width}"
+        channels = f", channels={self.channels}" if self._custom_channels else ""
+        return f"dim_z={self.dim_z}, num_classes={self.num_classes}, width={self.width}{channels}"
 
 
 class Generator(_ConditionalGenerator):
@@ -177,11 +198,11 @@ class Generator(_ConditionalGenerator):
     """
 
     def __init__(self, dim_z=100, num_classes=60, width=512, upsample="bilinear", *, rng=None,
-                 dtype=np.float32, kinematic=None):
+                 dtype=np.float32, kinematic=None, channels=None):
         if upsample not in ("bilinear", "nearest"):
             raise ValueError(f"Generator: upsample must be 'bilinear' or 'nearest', got {upsample!r}")
         block = functools.partial(upsample_block, mode=upsample)
-        super().__init__(dim_z, num_classes, width, block, rng, dtype, kinematic)
+        super().__init__(dim_z, num_classes, width, block, rng, dtype, kinematic, channels)
         self.upsample = upsample
 
     @property
@@ -199,5 +220,6 @@ class ConvTransposeGenerator(_ConditionalGenerator):
         z (N, dim_z), labels (N,) -> images (N, 3, 64, 64); H' = (H - 1) * 2 - 2 * 1 + 4 = 2H
     """
 
-    def __init__(self, dim_z=100, num_classes=60, width=512, *, rng=None, dtype=np.float32, kinematic=None):
-        super().__init__(dim_z, num_classes, width, deconv_block, rng, dtype, kinematic)
+    def __init__(self, dim_z=100, num_classes=60, width=512, *, rng=None, dtype=np.float32, kinematic=None,
+                 channels=None):
+        super().__init__(dim_z, num_classes, width, deconv_block, rng, dtype, kinematic, channels)

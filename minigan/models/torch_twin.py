@@ -37,9 +37,10 @@ def torch_kinematic(torch, x, a, P, AE, half_span, lengths=None):
 
 
 def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", deconv=False, labelled=False,
-                    kinematic=None):
+                    kinematic=None, channels=None):
     """The twin of `Generator` (`deconv=True`: of `ConvTransposeGenerator`; `labelled=True`: of
-    `LabelledGenerator`, whose block convolutions also read the one-hot label planes). `kinematic`:
+    `LabelledGenerator`, whose block convolutions also read the one-hot label planes). `channels`: the
+    four blocks' input channels when they are not the paper's halving of `width`. `kinematic`:
     the matrices of `kinematic.kinematic_matrices` for a generator with a kinematic output (they are
     buffers outside the state dict, as minigan keeps them outside its own).
 
@@ -53,7 +54,7 @@ def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", decon
             super().__init__()
             self.project = nn.Conv2d(dim_z + num_classes, 16 * width, 1, bias=False)
             self.reshape = nn.Unflatten(1, (width, 4, 4))
-            ch = [width, width // 2, width // 4, width // 8, 3]
+            ch = list(channels or (width, width // 2, width // 4, width // 8)) + [3]
             blocks = []
             for i in range(4):
                 if deconv:
@@ -170,7 +171,7 @@ def twins_of_config(torch, config, num_classes, data=None):
         kinematic = codec_matrices(codec, config.g_kinematic, codec.size, np.dtype(config.dtype))
     G = torch_generator(torch, config.dim_z, num_classes, config.width, upsample=config.upsample,
                         deconv=config.generator == "convtranspose", labelled=config.g_labels,
-                        kinematic=kinematic)
+                        kinematic=kinematic, channels=config.g_channels or None)
     D = torch_discriminator(torch, num_classes, config.d_width, projection=config.d_projection,
                             minibatch_std=config.d_mbstd)
     dtype = getattr(torch, config.dtype)
@@ -191,7 +192,8 @@ def twin_of(torch, model):
         twin = torch_generator(torch, model.dim_z, model.num_classes, model.width,
                                upsample=getattr(model, "upsample", "bilinear"),
                                deconv=isinstance(model, ConvTransposeGenerator),
-                               labelled=isinstance(model, LabelledGenerator), kinematic=kinematic)
+                               labelled=isinstance(model, LabelledGenerator), kinematic=kinematic,
+                               channels=model.channels)
     twin = twin.to(torch.float64 if model.dtype == np.float64 else torch.float32)
     twin.load_state_dict({k: torch.from_numpy(v) for k, v in model.state_dict().items()})
     return twin

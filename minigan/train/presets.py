@@ -13,6 +13,8 @@ class TrainConfig:
     """Hyper-parameters of one run (paper section 3.5 and Appendix A for the defaults).
 
     `width` is the generator's widest layer (512 in the paper: 512 -> 256 -> 128 -> 64 -> 3);
+    `g_channels`, when not empty, the input channels of its four blocks instead of that halving
+    (four numbers, the first of them the width it sets; not in the paper);
     `d_width` the discriminator's first layer (64 in the paper: 64 -> 128 -> 256 -> 512 -> 1).
     `n_per_class` and `data_seed` only matter when `data` is empty: the embedded synthetic motions
     are then generated in memory, `n_per_class` per action, and regenerated identically on resume.
@@ -48,9 +50,20 @@ class TrainConfig:
     g_mode_seeking: float = 0.0  # weight of the mode-seeking term in G's loss (`mode_seeking.py`); 0: off
     g_kinematic: str = "off"  # G's output through bones that keep their length: "own" or "data" lengths
     # (`models/kinematic.py`); "off"
+    g_channels: tuple = ()  # the input channels of G's four blocks, e.g. (160, 80, 16, 8); (): the halving
     keep_every: int = 0  # epochs between kept snapshot checkpoints (`snapshots.py`); 0: keep none
 
     def __post_init__(self):
+        if self.g_channels:  # a list from JSON, a tuple in code; the first entry is the width
+            channels = tuple(self.g_channels)
+            if len(channels) != 4 or not all(isinstance(c, int) and not isinstance(c, bool) and c >= 1
+                                             for c in channels):
+                raise ValueError(f"TrainConfig: g_channels must be four positive integers (the input "
+                                 f"channels of G's four blocks, e.g. (160, 80, 16, 8)), "
+                                 f"got {self.g_channels!r}")
+            self.g_channels, self.width = channels, channels[0]
+        else:
+            self.g_channels = ()
         for name in ("dim_z", "width", "d_width", "batch_size", "epochs", "n_per_class"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"TrainConfig: {name} must be at least 1, got {getattr(self, name)}")
@@ -95,7 +108,8 @@ class TrainConfig:
                              f"got {self.evaluate_every}")
 
     def to_dict(self):
-        return dataclasses.asdict(self)
+        """The fields as JSON keeps them (g_channels a list), so a saved config reads back equal."""
+        return {**dataclasses.asdict(self), "g_channels": list(self.g_channels)}
 
     @classmethod
     def from_dict(cls, d):
