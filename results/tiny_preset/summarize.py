@@ -62,8 +62,8 @@ def table(settings, runs):
     return "\n".join(lines)
 
 
-GROUPS = ("final", "width", "kinematic", "round2", "outnoise", "before", "mismatch", "combinations",
-          "seeking", "balance", "settings", "levers", "screening")
+GROUPS = ("final", "width", "channels", "kinematic", "round2", "outnoise", "before", "mismatch",
+          "combinations", "seeking", "balance", "settings", "levers", "screening")
 
 
 def tables():
