@@ -154,7 +154,11 @@ def test_g_channels_train_sample_and_resume(capsys, tmp_path):
     assert main(["sample", "--checkpoint", str(run), "--action", "23", "--n", "1",
                  "--out", str(tmp_path / "s")]) == 0
     _one_line_error(capsys, ["train", "--resume", str(run), "--g-channels", "8,4,2,1"],
-                    "--g-channels (8, 4, 2, 1) (the run's: (8, 12, 2, 4))")
+                    "--g-channels [8, 4, 2, 1] (the run's: [8, 12, 2, 4])")
+    # The run's own channels given again are no contradiction: one more epoch trains.
+    assert main(["train", "--resume", str(run), "--g-channels", "8,12,2,4", "--epochs", "2",
+                 "--no-progress"]) == 0
+    assert load_checkpoint(run).epoch == 2
     with pytest.raises(SystemExit) as exc:
         main(["train", "--g-channels", "8,4", "--out", str(tmp_path / "x")])
     assert exc.value.code == 2

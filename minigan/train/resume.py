@@ -35,6 +35,7 @@ def contradictions(saved, given):
     for name, value in given.items():
         if name in RESUMABLE or value is None:
             continue
+        value = list(value) if isinstance(value, tuple) else value  # as the saved JSON holds it
         if name in base and value != base[name]:
             out.append((name, value, base[name]))
     return out
