@@ -370,6 +370,7 @@ def test_generator_channels_replace_the_halving():
     plain = Generator(dim_z=4, num_classes=5, width=32)
     assert plain.channels == (32, 16, 8, 4) and "channels" not in plain.config
     assert Generator(**plain.config).channels == plain.channels
+    assert Generator(dim_z=4, num_classes=5, width=32, channels=(32, 16, 8, 4)).config == plain.config
     assert Generator(**G.config).channels == G.channels
 
 

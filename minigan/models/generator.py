@@ -113,7 +113,8 @@ class _ConditionalGenerator(Module):
         rng = rng_or_default(rng)
         self.dim_z, self.num_classes, self.width = int(dim_z), int(num_classes), int(width)
         self.channels = block_channels(type(self).__name__, self.width, channels)  # (4,)
-        self._custom_channels = channels is not None
+        # Four widths equal to the halving are the paper's model: its config and repr, unchanged.
+        self._custom_channels = self.channels != block_channels(type(self).__name__, self.width)
         # A 1x1 conv on a 1x1 map is a linear layer; a conv keeps torch's weight shape (16w, dim_z + C, 1, 1).
         self.project = Conv2d(self.dim_z + self.num_classes, 16 * self.width, 1, bias=False, rng=rng,
                               dtype=dtype)
