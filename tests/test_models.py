@@ -380,3 +380,13 @@ def test_generator_channels_replace_the_halving():
 def test_bad_generator_channels_are_named(channels, message):
     with pytest.raises(ValueError, match="Generator: channels must " + message):
         Generator(num_classes=5, width=32, channels=channels)
+
+
+def test_train_config_checks_g_channels_as_the_generator_does():
+    from minigan.train import TrainConfig, get_preset
+    config = get_preset("tiny", g_channels=[160, 80, 16, 8])  # a list, as JSON gives it back
+    assert config.g_channels == (160, 80, 16, 8) and config.width == 160
+    assert TrainConfig.from_dict(config.to_dict()) == config
+    for bad in [(160, 80, 16), (160, 80, True, 8), (160, 0, 16, 8)]:
+        with pytest.raises(ValueError, match="TrainConfig: g_channels: channels must be four positive"):
+            get_preset("tiny", g_channels=bad)

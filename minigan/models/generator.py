@@ -70,7 +70,8 @@ def block_channels(name, width, channels=None):
     if channels is None:
         return (width, width // 2, width // 4, width // 8)
     channels = tuple(channels)
-    if len(channels) != 4 or not all(isinstance(c, (int, np.integer)) and c >= 1 for c in channels):
+    if len(channels) != 4 or not all(isinstance(c, (int, np.integer)) and not isinstance(c, bool) and c >= 1
+                                     for c in channels):
         raise ValueError(f"{name}: channels must be four positive integers (the input channels of the "
                          f"four blocks, e.g. (160, 80, 16, 8)), got {channels!r}")
     if channels[0] != width:

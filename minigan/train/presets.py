@@ -5,6 +5,8 @@ A `TrainConfig` holds every number a run depends on. It is saved in each checkpo
 """
 import dataclasses
 
+from minigan.models.generator import block_channels
+
 GENERATORS = ("upsample", "convtranspose")
 
 
@@ -55,13 +57,9 @@ class TrainConfig:
 
     def __post_init__(self):
         if self.g_channels:  # a list from JSON, a tuple in code; the first entry is the width
-            channels = tuple(self.g_channels)
-            if len(channels) != 4 or not all(isinstance(c, int) and not isinstance(c, bool) and c >= 1
-                                             for c in channels):
-                raise ValueError(f"TrainConfig: g_channels must be four positive integers (the input "
-                                 f"channels of G's four blocks, e.g. (160, 80, 16, 8)), "
-                                 f"got {self.g_channels!r}")
-            self.g_channels, self.width = channels, channels[0]
+            first = self.g_channels[0] if len(self.g_channels) else 0
+            self.g_channels = block_channels("TrainConfig: g_channels", first, self.g_channels)
+            self.width = self.g_channels[0]
         else:
             self.g_channels = ()
         for name in ("dim_z", "width", "d_width", "batch_size", "epochs", "n_per_class"):
