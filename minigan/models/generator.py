@@ -114,8 +114,6 @@ class _ConditionalGenerator(Module):
         rng = rng_or_default(rng)
         self.dim_z, self.num_classes, self.width = int(dim_z), int(num_classes), int(width)
         self.channels = block_channels(type(self).__name__, self.width, channels)  # (4,)
-        # Four widths equal to the halving are the paper's model: its config and repr, unchanged.
-        self._custom_channels = self.channels != block_channels(type(self).__name__, self.width)
         # A 1x1 conv on a 1x1 map is a linear layer; a conv keeps torch's weight shape (16w, dim_z + C, 1, 1).
         self.project = Conv2d(self.dim_z + self.num_classes, 16 * self.width, 1, bias=False, rng=rng,
                               dtype=dtype)
@@ -130,6 +128,12 @@ class _ConditionalGenerator(Module):
         # Bones that keep their length over time, after the tanh (`kinematic.py`; an option, "own" or
         # "data"): no parameters, so the state dict is the paper's.
         self.kinematic = KinematicOutput(kinematic) if kinematic else None
+
+    @property
+    def _custom_channels(self):
+        """Whether the channels differ from the paper's halving; four widths equal to it are the
+        paper's model, with its config and repr unchanged."""
+        return self.channels != block_channels(type(self).__name__, self.width)
 
     @property
     def dtype(self):

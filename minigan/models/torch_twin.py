@@ -20,7 +20,7 @@ import numpy as np
 from minigan.data.codec import codec_from_info
 
 from .discriminator import Discriminator
-from .generator import ConvTransposeGenerator
+from .generator import ConvTransposeGenerator, block_channels
 from .kinematic import EPS as KINEMATIC_EPS
 from .kinematic import codec_matrices
 from .labelled_generator import LabelledGenerator
@@ -54,7 +54,7 @@ def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", decon
             super().__init__()
             self.project = nn.Conv2d(dim_z + num_classes, 16 * width, 1, bias=False)
             self.reshape = nn.Unflatten(1, (width, 4, 4))
-            ch = list(channels or (width, width // 2, width // 4, width // 8)) + [3]
+            ch = list(block_channels("torch_generator", width, channels)) + [3]
             blocks = []
             for i in range(4):
                 if deconv:

@@ -57,8 +57,7 @@ class TrainConfig:
 
     def __post_init__(self):
         if self.g_channels:  # a list from JSON, a tuple in code; the first entry is the width
-            first = self.g_channels[0] if len(self.g_channels) else 0
-            self.g_channels = block_channels("TrainConfig: g_channels", first, self.g_channels)
+            self.g_channels = block_channels("TrainConfig: g_channels", self.g_channels[0], self.g_channels)
             self.width = self.g_channels[0]
         else:
             self.g_channels = ()
