@@ -177,6 +177,32 @@ def test_evaluate_command(data, classifier, tmp_path, capsys):
     assert rc == 2 and "trained on actions [1, 2, 3]" in err and len(err.strip().splitlines()) == 1
 
 
+def test_evaluate_takes_the_data_up_to_float32_rounding_and_refuses_other_data(data, classifier, tmp_path,
+                                                                              capsys):
+    # The same data prepared on another number of BLAS threads differs in the last bit of its float32
+    # products, so of its scaler: a run trained on one thread is still evaluated on two.
+    from minigan.cli import main
+    from minigan.train import GANTrainer, TrainConfig, codec_info, save_checkpoint
+
+    config = TrainConfig(preset="tiny", dim_z=8, width=8, d_width=4, batch_size=4, epochs=1)
+    args = ["--classifier", str(classifier.save(tmp_path / "clf.npz")), "--data",
+            str(data.save(tmp_path / "d.npz")), "--n-per-class", "2"]
+    for name, shift in (("last_bit", np.float32(np.inf)), ("other_data", None)):
+        info = codec_info(data)
+        top = np.asarray(info["scaler"]["data_max"], np.float32)  # (3,)
+        moved = np.nextafter(top, shift) if shift is not None else top * np.float32(1.01)
+        info["scaler"] = {**info["scaler"], "data_max": [float(v) for v in moved]}
+        run = tmp_path / name
+        save_checkpoint(run / "checkpoint.npz", GANTrainer(config, data.num_classes).to_checkpoint(info))
+        rc = main(["evaluate", "--checkpoint", str(run), *args])
+        err = capsys.readouterr().err
+        if shift is not None:
+            assert rc == 0 and (run / "evaluation.json").is_file(), err
+        else:
+            assert rc == 2 and "differs from the run's" in err and "pass it with --data" in err
+            assert not (run / "evaluation.json").exists()
+
+
 def test_evaluating_the_shipped_generator_writes_to_the_working_directory(data, classifier, tmp_path, capsys,
                                                                            monkeypatch):
     # The shipped generator's folder is the installed package's data: results go to ./evaluation.json.

@@ -64,7 +64,8 @@ def test_evaluate_and_sample_commands_read_a_generator_only_file(run, data, tmp_
 
 def test_shipped_generator_is_small_and_its_samples_are_recognised():
     path = shipped_generator_path()
-    assert path.name == "generator_tiny.npz" and path.stat().st_size < 1_000_000
+    # G and its average at width 96, no D, no Adam moments: ~1.04 MB (the run's checkpoint: 2.75 MB).
+    assert path.name == "generator_tiny.npz" and path.stat().st_size < 1_200_000
     ck = load_checkpoint(path)
     assert ck.discriminator == {} and ck.config["preset"] == "tiny"
     G = minigan.shipped_generator()
@@ -78,10 +79,10 @@ def test_shipped_generator_is_small_and_its_samples_are_recognised():
     assert G.kinematic is not None and np.all(np.isfinite(images)) and np.abs(images).max() <= 1.1
     motions = sampling.sample(G, labels[:3], seed=0)  # (3, 100, 25, 3)
     assert motions.shape == (3, 100, 25, 3) and np.all(np.isfinite(motions))
-    # data_samples/README.md records 0.846 of 250 samples per class recognised; on 20 per class the
-    # shipped classifier must still recognise at least half (chance is 1/C, 0.1).
+    # data_samples/README.md records 0.926 of 250 samples per class recognised (0.94 of these 20 per
+    # class); the preset before recognised 0.846, an untrained G about chance (1/C, 0.1).
     seen = classifier.adapt(images, G.codec.scaler)  # on the classifier's own scale
     predicted = np.argmax(classifier.logits(seen)[:, rows], axis=1)  # (20 C,)
     accuracy = float(np.mean(predicted == labels))
-    assert accuracy >= 0.5, f"shipped generator: {accuracy:.2f} of its samples recognised"
+    assert accuracy >= 0.9, f"shipped generator: {accuracy:.2f} of its samples recognised"
     assert not np.array_equal(shipped_generator(averaged=False).project.weight.data, G.project.weight.data)

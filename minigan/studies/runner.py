@@ -55,13 +55,13 @@ class Sizes:
     evaluations: int = 8  # evaluations over a run, besides the one before training
 
 
-# The miniature model of every study: the tiny preset's model (G 64 -> 3, D 8 -> 64, dim_z 32, batch
-# 64, lr 5e-4, projection discriminator and averaged G on), with no sample grids written. The studies
-# were measured before the matching-aware D, the labels in G's blocks, the mode-seeking term and the
-# kinematic output joined the preset: their model keeps the earlier setting, so that results/<study>/
-# stays what this code reruns.
+# The miniature model of every study: the tiny preset's model as it was (G 64 -> 3, D 8 -> 64, dim_z
+# 32, batch 64, lr 5e-4, projection discriminator and averaged G on), with no sample grids written. The
+# studies were measured before the matching-aware D, the labels in G's blocks, the mode-seeking term,
+# the kinematic output, batch 32 and width 96 joined the preset: their model keeps the earlier setting,
+# so that results/<study>/ stays what this code reruns. (Their budgets are steps: epochs do not count.)
 FULL_BASE = get_preset("tiny", sample_every=0, g_labels=False, d_mismatch=0.0, g_mode_seeking=0.0,
-                       g_kinematic="off")
+                       g_kinematic="off", batch_size=64, width=64, epochs=40)
 # Quick mode: seconds, not a measurement. A model this small learns little; the averaged generator is
 # off because re-measuring its BatchNorm statistics at each evaluation would cost most of the time.
 QUICK_BASE = FULL_BASE.replace(width=8, d_width=4, dim_z=8, batch_size=8, ema=0.0)

@@ -123,9 +123,12 @@ PRESETS = {
     # parameters are for NTU's 60 classes; on the 10 synthetic actions the same widths give
     # 2.45 M + 2.78 M (the label inputs of G's projection and D's first conv shrink).
     "paper": TrainConfig(preset="paper"),
-    # The embedded synthetic motions on 2 CPU cores, data preparation included, in under 10 minutes.
-    # G's widths 64 -> 32 -> 16 -> 8 -> 3 meet D's 8 -> 16 -> 32 -> 64 at equal strength. 1000 steps;
-    # lr 5e-4 (one of the paper's section 4.5 settings) gets there in them where 2e-4 lags behind.
+    # The embedded synthetic motions on 2 CPU cores, data preparation included, in about 4 minutes.
+    # lr 5e-4 (one of the paper's section 4.5 settings) gets there in 1000 steps where 2e-4 lags behind.
+    # G's widths 96 -> 48 -> 24 -> 12 -> 3 against D's 8 -> 16 -> 32 -> 64, at batch 32 for 32 epochs
+    # (1600 steps): G at width 64 and batch 64 for 40 epochs (1000 steps), the preset before, met D at
+    # equal strength but recognised 0.862 +- 0.053 over seven seeds against 0.910 +- 0.015, in 1.08x
+    # the time (section "Conditional batch norm, batch 32, ...").
     # A D this narrow hears the label planes of its input faintly, and G's classes swap from epoch
     # to epoch: the projection term and the averaged G (decay 0.99, ~4 epochs) make them hold.
     # D also learns that real motions under a wrong label are fake (matching-aware), G hears the label
@@ -136,7 +139,7 @@ PRESETS = {
     # A sample grid every 4 epochs (and the last): each costs ~1.5 s (the averaged G's batch
     # statistics, then the drawing), and every 2 epochs they were a tenth of the demo's time. Grids
     # change no result.
-    "tiny": TrainConfig(preset="tiny", dim_z=32, width=64, d_width=8, batch_size=64, lr=5e-4, epochs=40,
+    "tiny": TrainConfig(preset="tiny", dim_z=32, width=96, d_width=8, batch_size=32, lr=5e-4, epochs=32,
                         n_per_class=200, sample_every=4, d_projection=True, ema=0.99, g_labels=True,
                         d_mismatch=1.0, g_mode_seeking=0.1, g_kinematic="data"),
 }
