@@ -72,10 +72,16 @@ def bench_preset(torch, name, repeats, batch=64, num_classes=60, **overrides):
 
 
 def run(torch, repeats=7, progress=print):
+    """(preset, minigan ms, torch ms, batch) of one step of each preset at its own batch size."""
+    from minigan.train.presets import get_preset
+
     rows = []
     for name in ("paper", "tiny"):
         progress(f"  {name}")
-        rows.append((name,) + bench_preset(torch, name, repeats))
+        # The step each preset trains: the paper's at batch 64 on NTU's 60 classes, the demo's at
+        # batch 32 on its 10 actions.
+        batch, classes = get_preset(name).batch_size, (10 if name == "tiny" else 60)
+        rows.append((name,) + bench_preset(torch, name, repeats, batch=batch, num_classes=classes) + (batch,))
     return rows
 
 

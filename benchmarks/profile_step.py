@@ -45,11 +45,11 @@ def _instrument(G, D, opt_g, opt_d, totals):
     return names
 
 
-def profile(preset="paper", steps=3, batch=64, num_classes=None):
+def profile(preset="paper", steps=3, batch=None, num_classes=None):
     """Rows (layer, kind, forward ms, backward ms) and the whole step's median ms.
 
-    `num_classes` defaults to the data the preset trains on: NTU's 60 for `paper`, the demo's 10
-    actions for `tiny`."""
+    `batch` defaults to the preset's (64 for `paper`, 32 for `tiny`), `num_classes` to the data the
+    preset trains on: NTU's 60 for `paper`, the demo's 10 actions for `tiny`."""
     if num_classes is None:
         num_classes = 10 if preset == "tiny" else 60
     from minigan.train.loop import GANTrainer  # where the code before #13 (`run.py --before-code`) has it
@@ -62,6 +62,7 @@ def profile(preset="paper", steps=3, batch=64, num_classes=None):
         pass
 
     config = get_preset(preset)
+    batch = config.batch_size if batch is None else batch
     try:
         trainer = GANTrainer(config, num_classes, codec=_codec(num_classes))  # a kinematic output needs one
     except (ImportError, TypeError):  # older code (`run.py --before-code`): no codec, no kinematic output

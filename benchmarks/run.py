@@ -62,18 +62,19 @@ def train_section(torch, repeats):
     import bench_train
 
     rows = bench_train.run(torch, repeats)
-    table = [[name, f"{ours:.0f}", f"{theirs:.0f}", ratio(ours, theirs)] for name, ours, theirs in rows]
+    table = [[name, str(batch), f"{ours:.0f}", f"{theirs:.0f}", ratio(ours, theirs)]
+             for name, ours, theirs, batch in rows]
     ours_mb, torch_mb = bench_train.step_memory("paper")
     return "\n".join([
-        "## One training step (D step then G step, batch 64)",
+        "## One training step (D step then G step, at each preset's batch)",
         "",
         "The paper preset is Appendix A's model (G width 512, D width 64, 60 classes); tiny is the",
-        "preset `minigan demo` trains (its models: G with the label in every block and its kinematic",
-        "output). torch runs the twin",
+        "preset `minigan demo` trains (its models: G of width 96 with the label in every block and its",
+        "kinematic output, D of width 8, 10 classes). torch runs the twin",
         "of the same models with the same weights. Both sides take the paper's step: the tiny preset's",
         "extra loss terms (the matching-aware D's pass, mode seeking) are in neither.",
         "",
-        markdown_table(["preset", "minigan ms", "torch ms", "ratio"], table),
+        markdown_table(["preset", "batch", "minigan ms", "torch ms", "ratio"], table),
         "",
         f"Peak extra resident memory of one `paper` step: minigan {ours_mb:.0f} MB, torch {torch_mb:.0f} MB "
         "(each in a fresh process after building the models; torch's Adam allocates its moments in that "

@@ -189,10 +189,16 @@ def save_pose_gif(seq, path, fps=15, title=None):
     if title:  # a figure text: an axes title re-measures the (hidden) tick labels on every frame
         fig.text(0.5, 0.97, title, ha="center", va="top", fontsize=9)
 
+    # Blitting: the figure without the bones is drawn once and restored under each frame's bones,
+    # a fifth of a full redraw per frame; the pixels are the same.
+    lines.set_animated(True)
+    fig.canvas.draw()
+    background = fig.canvas.copy_from_bbox(fig.bbox)
     frames = []
     for t in range(len(seq)):
         lines.set_segments(screen[t, _BONE_ENDS])  # (24, 2 ends, 2)
-        fig.canvas.draw()
+        fig.canvas.restore_region(background)
+        ax.draw_artist(lines)
         frame = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])  # (180, 180, 3) RGB
         # The first frame picks the palette as Pillow does for RGBA frames (anti-aliased edges
         # included); the rest map onto it.

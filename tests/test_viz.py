@@ -76,6 +76,31 @@ def test_pose_gif(tmp_path):
         assert gif.n_frames == 6  # one frame per time step
 
 
+def test_pose_gif_frames_are_full_redraws_of_each_pose(tmp_path):
+    # The GIF blits its bones onto a background drawn once; each frame must be the picture a full
+    # redraw of the same figure gives at that time step.
+    from PIL import Image, ImageSequence
+
+    walking = standing_sequence(5) + np.arange(5)[:, None, None] * np.array([0.05, 0.02, 0.0])  # (5, 25, 3)
+    fig = viz.save_pose_gif(walking, tmp_path / "m.gif", title="walking")
+    lines = fig.axes[0].collections[0]
+    lines.set_animated(False)
+    screen = viz._screen(walking)  # (5, 25, 2)
+    with Image.open(tmp_path / "m.gif") as gif:
+        frames = [np.asarray(frame.convert("RGB")) for frame in ImageSequence.Iterator(gif)]  # (180, 180, 3)
+    palette = None
+    for t, frame in enumerate(frames):
+        lines.set_segments(screen[t, viz._BONE_ENDS])
+        fig.canvas.draw()  # the whole figure, bones included
+        full = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])
+        # The first frame chooses the palette (as the GIF's did), the others map onto it.
+        quantized = (full.quantize(method=Image.Quantize.FASTOCTREE) if palette is None else
+                     full.quantize(palette=palette, dither=Image.Dither.NONE))
+        palette = palette or quantized
+        assert np.array_equal(frame, np.asarray(quantized.convert("RGB"))), t
+    assert len(frames) == 5 and not np.array_equal(frames[0], frames[-1])
+
+
 @pytest.mark.parametrize("call, message", [
     (lambda: viz.plot_pose_strip(np.zeros((10, 24, 3))),
      r"plot_pose_strip: expected .*\(T, 25, 3\), got \(10, 24, 3\)"),
