@@ -124,13 +124,13 @@ PRESETS = {
     # 2.45 M + 2.78 M (the label inputs of G's projection and D's first conv shrink).
     "paper": TrainConfig(preset="paper"),
     # The embedded synthetic motions on 2 CPU cores, data preparation included, in about 4 minutes.
-    # lr 5e-4 (one of the paper's section 4.5 settings) gets there in 1000 steps where 2e-4 lags behind.
+    # lr 5e-4, one of the paper's section 4.5 settings: in an earlier preset's 1000 steps, 2e-4 lagged.
     # G's widths 96 -> 48 -> 24 -> 12 -> 3 against D's 8 -> 16 -> 32 -> 64, at batch 32 for 32 epochs
     # (1600 steps): G at width 64 and batch 64 for 40 epochs (1000 steps), the preset before, met D at
-    # equal strength but recognised 0.862 +- 0.053 over seven seeds against 0.910 +- 0.015, in 1.08x
-    # the time (section "Conditional batch norm, batch 32, ...").
+    # equal strength but recognised 0.862 +- 0.053 on seeds 0-6 against 0.910 +- 0.015 (0.900 +- 0.023
+    # on seeds 0-11), in 1.08x the time (results/tiny_preset/, "Conditional batch norm, batch 32, ...").
     # A D this narrow hears the label planes of its input faintly, and G's classes swap from epoch
-    # to epoch: the projection term and the averaged G (decay 0.99, ~4 epochs) make them hold.
+    # to epoch: the projection term and the averaged G (decay 0.99, ~100 steps) make them hold.
     # D also learns that real motions under a wrong label are fake (matching-aware), G hears the label
     # in every block, and a mode-seeking term keeps two codes of one label apart: measured over five
     # seeds in results/tiny_preset/ (sections "Combinations" and "Mode seeking"). G's output goes
