@@ -25,6 +25,11 @@ def _torch_step(torch, tG, tD, opt_g, opt_d, x, y, z):
     opt_g.step()
 
 
+def preset_classes(preset):
+    """The classes of the data a preset trains on: the demo's 10 actions for `tiny`, NTU's 60 else."""
+    return 10 if preset == "tiny" else 60
+
+
 def _codec(num_classes):
     """A codec of the scale of the data: coordinates in [-1, 1] m, every bone 10 cm."""
     from minigan.data.codec import Codec
@@ -78,10 +83,9 @@ def run(torch, repeats=7, progress=print):
     rows = []
     for name in ("paper", "tiny"):
         progress(f"  {name}")
-        # The step each preset trains: the paper's at batch 64 on NTU's 60 classes, the demo's at
-        # batch 32 on its 10 actions.
-        batch, classes = get_preset(name).batch_size, (10 if name == "tiny" else 60)
-        rows.append((name,) + bench_preset(torch, name, repeats, batch=batch, num_classes=classes) + (batch,))
+        batch = get_preset(name).batch_size  # the step each preset trains: tiny's batch 32, paper's 64
+        ours, theirs = bench_preset(torch, name, repeats, batch=batch, num_classes=preset_classes(name))
+        rows.append((name, ours, theirs, batch))
     return rows
 
 

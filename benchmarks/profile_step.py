@@ -13,7 +13,7 @@ import collections
 import time
 
 import numpy as np
-from bench_train import _codec  # the benchmarks' codec: a kinematic output decodes with it
+from bench_train import _codec, preset_classes  # the benchmarks' codec: a kinematic output decodes with it
 
 
 def _leaves(prefix, model):
@@ -51,7 +51,7 @@ def profile(preset="paper", steps=3, batch=None, num_classes=None):
     `batch` defaults to the preset's (64 for `paper`, 32 for `tiny`), `num_classes` to the data the
     preset trains on: NTU's 60 for `paper`, the demo's 10 actions for `tiny`."""
     if num_classes is None:
-        num_classes = 10 if preset == "tiny" else 60
+        num_classes = preset_classes(preset)
     from minigan.train.loop import GANTrainer  # where the code before #13 (`run.py --before-code`) has it
     from minigan.train.presets import get_preset
 

@@ -95,6 +95,10 @@ def test_scaler_round_trip_and_serialisation(rng):
     np.testing.assert_allclose(sc.inverse(y), x, atol=1e-12)
     sc2 = tssi.Scaler.from_dict(sc.to_dict())
     np.testing.assert_array_equal(sc2.transform(x), y)
+    # Equal up to float32 rounding (the same data on another thread count), not up to another range.
+    last_bit = np.nextafter(sc.data_max.astype(np.float32), np.float32(np.inf)).astype(np.float64)
+    assert sc.matches(sc2) and sc.matches(tssi.Scaler(sc.data_min, last_bit))
+    assert not sc.matches(tssi.Scaler(sc.data_min, sc.data_max * 1.01))
     flat = tssi.Scaler().fit(np.ones((5, 3)))  # a channel that never moves: no division by zero
     assert np.all(np.isfinite(flat.transform(np.ones((2, 3)))))
     with pytest.raises(ValueError, match="not fitted"):

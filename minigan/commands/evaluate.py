@@ -3,12 +3,11 @@ import json
 import math
 import pathlib
 
-import numpy as np
-
 from minigan.classifier import Classifier, shipped_classifier_path
 from minigan.commands import _validate
 from minigan.commands._common import CLIError, add_truncation_option, check_truncation
 from minigan.data.dataset import PseudoImageDataset
+from minigan.data.tssi import Scaler
 from minigan.evaluate import evaluate_generator, format_markdown, format_table
 from minigan.logs import read_eval_log
 from minigan.shipped import shipped_generator_path
@@ -55,18 +54,11 @@ def _real_dataset(args, ck, progress):
     if [int(a) for a in dataset.actions] != list(ck.data["actions"]):
         raise CLIError(f"the run was trained on actions {ck.data['actions']}, the data has "
                        f"{[int(a) for a in dataset.actions]}: pass the run's dataset with --data")
-    if not same_scaler(dataset.scaler.to_dict(), ck.data["scaler"]):
+    # Up to float32 rounding: a run trained on one BLAS thread is still evaluated on two.
+    if not dataset.scaler.matches(Scaler.from_dict(ck.data["scaler"])):
         raise CLIError(f"the data's scaler {dataset.scaler.to_dict()} differs from the run's "
                        f"{ck.data['scaler']} (not the dataset it was trained on): pass it with --data")
     return dataset
-
-
-def same_scaler(a, b, rtol=1e-6):
-    """Two scalers' dicts equal up to float32 rounding. The same data prepared with another number of
-    BLAS threads differs in the last bit of its float32 products (a run trained on one thread and
-    evaluated on two, say); another dataset differs by far more than a millionth."""
-    return a.keys() == b.keys() and all(
-        np.allclose(np.asarray(a[k], np.float64), np.asarray(b[k], np.float64), rtol=rtol, atol=0) for k in a)
 
 
 def _finite_or_none(obj):

@@ -206,6 +206,13 @@ class Scaler:
     def from_dict(cls, d):
         return cls(d["data_min"], d["data_max"])
 
+    def matches(self, other, rtol=1e-6):
+        """The same range as `other` up to float32 rounding: the same data prepared with another number
+        of BLAS threads differs in the last bit of its float32 products, another dataset by far more."""
+        (lo, _), (olo, _) = self._range(), other._range()
+        return bool(np.allclose(lo, olo, rtol=rtol, atol=0)
+                    and np.allclose(self.data_max, other.data_max, rtol=rtol, atol=0))
+
     def __repr__(self):
         if self.data_min is None:
             return "Scaler(unfitted)"
