@@ -16,10 +16,19 @@ def _by_blocks(a, block):
     over_samples(lambda i0, i1: block(slice(i0, i1)), a)
 
 
+def _sample_of(x, value):
+    """One sample of x's shape and dtype filled with `value`: a constant to broadcast over a block.
+
+    numpy's maximum against a scalar ran 3-5x slower than against an array (numpy 2.4, AVX2,
+    measured on a 2 MB block: 525 against 140 us), so a constant operand is an array, one
+    sample long (a 0-d x: a 0-d array)."""
+    return np.full(x.shape[1:], value, dtype=x.dtype)
+
+
 def relu_forward(x):
     """out = max(x, 0). Returns (out, cache)."""
     out = np.empty_like(x)
-    zero = x.dtype.type(0)  # a typed zero keeps the loop in x's dtype
+    zero = _sample_of(x, 0)  # (C, H, W) zeros: see `_sample_of`
     _by_blocks(x, lambda rows: np.maximum(x[rows], zero, out=out[rows]))
     return out, out
 
@@ -59,12 +68,13 @@ def leaky_relu_backward(dout, cache):
     # place: every pass a plain same-dtype loop over a block in cache.
     dx = np.empty_like(x)
     one_minus_s = x.dtype.type(1) - s
+    s_sample = _sample_of(x, s)  # (C, H, W) of s: see `_sample_of`
 
     def block(rows):
         dx_b = dx[rows]
         np.greater(x[rows], 0, out=dx_b)  # 0/1 in x's dtype
         if 0 <= s <= 1:
-            np.maximum(dx_b, s, out=dx_b)  # max(b, s) is 1 or s exactly: one pass fewer than below
+            np.maximum(dx_b, s_sample, out=dx_b)  # max(b, s) is 1 or s exactly: one pass fewer than below
         else:
             dx_b *= one_minus_s  # b * (1 - s) + s: exact, since 1 - s + s rounds to 1
             dx_b += s
@@ -76,7 +86,10 @@ def leaky_relu_backward(dout, cache):
 
 def tanh_forward(x):
     """out = tanh(x). Returns (out, cache): the output, since tanh' = 1 - tanh^2."""
-    out = np.tanh(x)
+    out = np.empty_like(x)
+    # In blocks on the thread pool: numpy's tanh is compute-bound on one core (G's last layer,
+    # 64x3x64x64: 1.6x torch's time in one call).
+    _by_blocks(x, lambda rows: np.tanh(x[rows], out=out[rows]))
     return out, out
 
 
