@@ -231,6 +231,23 @@ def test_resume_with_new_data_must_match_and_is_recorded(run_on_data, tmp_path, 
     assert load_checkpoint(run).config["data"] == str(moved.resolve())
 
 
+def test_resume_takes_the_data_up_to_float32_rounding_and_refuses_other_data():
+    # The embedded data prepared again on another number of BLAS threads differs in the last bit of
+    # a scaler value: a run trained on one thread resumes on two. Data 1% off is other data.
+    from minigan.train import codec_info
+    from minigan.train.resume import check_same_data
+
+    saved = codec_info(prepare.prepare_synthetic(n_per_class=2, progress=False, actions=[8, 23]))
+    top = np.asarray(saved["scaler"]["data_max"], np.float32)  # (3,)
+    for moved, same in ((np.nextafter(top, np.float32(np.inf)), True), (top * np.float32(1.01), False)):
+        info = {**saved, "scaler": {**saved["scaler"], "data_max": [float(v) for v in moved]}}
+        if same:
+            check_same_data(saved, info)
+        else:
+            with pytest.raises(ValueError, match="the data is not the run's .*scaler: the run's"):
+                check_same_data(saved, info)
+
+
 # -- 4. Errors before the work ---------------------------------------------------------------------
 
 def test_unwritable_outputs_fail_before_any_work(tmp_path, capsys):

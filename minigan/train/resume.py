@@ -8,6 +8,7 @@ e.g. after it was moved).
 """
 import dataclasses
 
+from minigan.data.tssi import Scaler
 from minigan.train.presets import TrainConfig
 
 RESUMABLE = ("epochs", "sample_every", "evaluate_every", "keep_every", "data")
@@ -45,11 +46,22 @@ def check_same_data(saved, info, where="resume"):
     """A ValueError unless the decoding information `info` of new data equals the checkpoint's `saved`.
 
     Both are `checkpoint.codec_info` dicts. Another joint order, centring, scaler or set of actions
-    would train the same networks on differently encoded images without any error.
+    would train the same networks on differently encoded images without any error. The scalers are
+    compared up to float32 rounding (`Scaler.matches`): the embedded data prepared again on another
+    number of BLAS threads differs in the last bit of a scaler value, and is the same data.
     """
     saved = {"centre": True, **saved}  # checkpoints from before centring was optional
-    differ = [key for key in ("actions", "order", "centre", "scaler") if saved.get(key) != info.get(key)]
+    differ = [key for key in ("actions", "order", "centre") if saved.get(key) != info.get(key)]
+    if not _same_scaler(saved.get("scaler"), info.get("scaler")):
+        differ.append("scaler")
     if differ:
         details = "; ".join(f"{k}: the run's {saved.get(k)!r}, the data's {info.get(k)!r}" for k in differ)
         raise ValueError(f"{where}: the data is not the run's ({details}); "
                          f"pass the dataset it was trained on")
+
+
+def _same_scaler(a, b):
+    """Two scaler dicts (`Scaler.to_dict`) equal up to float32 rounding; None only equals None."""
+    if a is None or b is None:
+        return a is b
+    return Scaler.from_dict(a).matches(Scaler.from_dict(b))
