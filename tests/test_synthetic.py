@@ -59,6 +59,30 @@ def test_same_seed_same_data_and_other_seed_differs():
         assert x.shape != z.shape or not np.allclose(x, z)
 
 
+def test_worker_processes_make_the_same_sequences(monkeypatch):
+    # 66 sequences: above the size at which the workers start (and not a multiple of their chunk).
+    import minigan.data.synthetic as synthetic
+
+    started, real_pool = [], synthetic.ProcessPoolExecutor
+
+    def pool(*args, **kwargs):
+        started.append(args)
+        return real_pool(*args, **kwargs)
+
+    monkeypatch.setattr(synthetic, "ProcessPoolExecutor", pool)
+    here, labels_here = generate_dataset(33, actions=(8, 43), seed=2, workers=1)
+    assert not started
+    pooled, labels_pooled = generate_dataset(33, actions=(8, 43), seed=2, workers=2)
+    assert started == [(2,)]  # the pool did the work
+    np.testing.assert_array_equal(labels_here, labels_pooled)
+    assert len(here) == len(pooled) == 66
+    for x, y in zip(here, pooled):
+        assert x.dtype == y.dtype == np.float32
+        np.testing.assert_array_equal(x, y)
+    with pytest.raises(ValueError, match="workers must be at least 1"):
+        generate_dataset(2, actions=(8,), workers=0)
+
+
 def test_a_sample_does_not_depend_on_the_other_classes_requested():
     alone, _ = generate_dataset(3, actions=(27,), seed=5)
     mixed, labels = generate_dataset(3, actions=(8, 27, 43), seed=5)

@@ -16,7 +16,14 @@ angles (`synthetic_actions`); forward kinematics on the joint tree turns them in
 (`synthetic_kinematics`); the feet are then kept on the floor (the lowest joint touches it, the
 planted ankles do not slide), flights are added for jumps, and the body is turned and placed.
 """
+import multiprocessing
+import os
+import sys
+import warnings
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from tqdm import tqdm
@@ -267,8 +274,48 @@ def resolve_actions(actions):
     return actions
 
 
+# Below this many sequences a process pool costs more than it saves (starting two workers: ~0.1 s).
+_MIN_PARALLEL_JOBS = 64
+_CHUNK = 16  # sequences per hand-off to a worker: ~0.1 s of work against ~1 ms of pickling
+
+
+def _default_workers():
+    """The cores this process may use, at most 4."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return max(1, min(4, cores))
+
+
+def _one_job(job, seed, performers, glitch_rate, noise):
+    return _one_sample(job[0], job[1], seed, performers, glitch_rate, noise)
+
+
+def _run_jobs(jobs, one, workers, progress):
+    """[one(job) for job in jobs], in order; on `workers` processes when there are enough jobs.
+
+    Every sequence has its own seeded generator (`_one_sample`), so the result is the same on any
+    number of processes. The workers are forked, on Linux only: a spawned worker would import the
+    caller's script again (an error in a script without a `__main__` guard) and take ~1 s to start.
+    Elsewhere, and on a machine that cannot start processes (no semaphores, say), the sequences
+    are made here, one after another.
+    """
+    def bar(items):
+        return tqdm(items, total=len(jobs), desc="synthetic sequences", unit="seq") if progress else items
+
+    if workers > 1 and len(jobs) >= _MIN_PARALLEL_JOBS and sys.platform.startswith("linux"):
+        try:
+            with warnings.catch_warnings():
+                # Python >= 3.12 warns on forking a process that has threads (BLAS's, a notebook's):
+                # the workers only run numpy on their own arrays and hold none of those locks.
+                warnings.filterwarnings("ignore", category=DeprecationWarning, message=".*fork.*")
+                with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
+                    return list(bar(pool.map(one, jobs, chunksize=_CHUNK)))
+        except (OSError, BrokenProcessPool):
+            pass
+    return [one(job) for job in bar(jobs)]
+
+
 def generate_dataset(n_per_class, actions=None, seed=0, progress=False, glitch_rate=0.0, names=False,
-                     noise=1.0):
+                     noise=1.0, workers=None):
     """`n_per_class` sequences of each action, in class order (`actions`: see `resolve_actions`).
 
     `noise` scales the Kinect noise (0: the motions as performed, every other draw unchanged; a
@@ -278,6 +325,9 @@ def generate_dataset(n_per_class, actions=None, seed=0, progress=False, glitch_r
     (seed, a, setup, performer, replication) and its camera, so it is the same whatever other
     actions or counts are requested. Up to 1360 samples per action, no two are views of one
     performance (a random train/test split then never holds the same motion twice).
+
+    `workers`: processes that make the sequences (default: the usable cores, at most 4; 1: this
+    process only); the sequences are the same for any number.
 
     Returns (sequences: list of (T, 25, 3) float32, actions: (N,) int64 NTU action numbers), and the
     sample names (list of N str) as a third item when `names`.
@@ -290,10 +340,13 @@ def generate_dataset(n_per_class, actions=None, seed=0, progress=False, glitch_r
                          f"action), got {n_per_class}")
     performers = {p: performer(p, seed) for p in range(1, PERFORMERS + 1)}
     jobs = [(a, k) for a in actions for k in range(int(n_per_class))]
-    iterator = tqdm(jobs, desc="synthetic sequences", unit="seq") if progress else jobs
     if not noise >= 0:
         raise ValueError(f"generate_dataset: noise must be a scale >= 0, got {noise}")
-    sequences = [_one_sample(a, k, seed, performers, glitch_rate, noise) for a, k in iterator]
+    workers = _default_workers() if workers is None else int(workers)
+    if workers < 1:
+        raise ValueError(f"generate_dataset: workers must be at least 1, got {workers}")
+    one = partial(_one_job, seed=seed, performers=performers, glitch_rate=glitch_rate, noise=noise)
+    sequences = _run_jobs(jobs, one, workers, progress)
     labels = np.repeat(np.asarray(actions, dtype=np.int64), int(n_per_class))
     if names:
         return sequences, labels, [sample_name(a, k) for a, k in jobs]
