@@ -79,6 +79,11 @@ def test_worker_processes_make_the_same_sequences(monkeypatch):
     for x, y in zip(here, pooled):
         assert x.dtype == y.dtype == np.float32
         np.testing.assert_array_equal(x, y)
+    # Inside a daemonic process (a worker of the caller's own pool), which may not start processes:
+    # the sequences are made in it.
+    monkeypatch.setattr(synthetic.multiprocessing, "current_process", lambda: type("P", (), {"daemon": True}))
+    inside, _ = generate_dataset(33, actions=(8, 43), seed=2, workers=2)
+    assert started == [(2,)] and all(np.array_equal(x, y) for x, y in zip(here, inside))
     with pytest.raises(ValueError, match="workers must be at least 1"):
         generate_dataset(2, actions=(8,), workers=0)
 

@@ -301,7 +301,9 @@ def _run_jobs(jobs, one, workers, progress):
     def bar(items):
         return tqdm(items, total=len(jobs), desc="synthetic sequences", unit="seq") if progress else items
 
-    if workers > 1 and len(jobs) >= _MIN_PARALLEL_JOBS and sys.platform.startswith("linux"):
+    # A daemonic process (a worker of the caller's own pool) may not start processes of its own.
+    can_fork = sys.platform.startswith("linux") and not multiprocessing.current_process().daemon
+    if workers > 1 and len(jobs) >= _MIN_PARALLEL_JOBS and can_fork:
         try:
             with warnings.catch_warnings():
                 # Python >= 3.12 warns on forking a process that has threads (BLAS's, a notebook's):
