@@ -3,6 +3,8 @@
 Both run in this process, in float32, with the same thread count, on the same input and the same
 random upstream gradient. Backward is timed alone: the forward that fills the cache runs untimed.
 """
+import time
+
 import numpy as np
 from common import THREADS, median_ms, peak_rss_mb
 
@@ -46,6 +48,12 @@ CASES = [
 
 HEAVIEST = "REFERENCE conv 128->64"
 
+# A layer of a few ms is at the mercy of a shared machine's bursts: 3 or 9 rounds left the same
+# code's element-wise ratios 0.75x-2.9x apart on two runs. Fast layers therefore take as many
+# rounds as fit in about a second (their medians then settle); the convolutions keep `repeats`.
+BUDGET_S = 1.0
+MAX_ROUNDS = 101
+
 
 def _pair(torch, name, args, kwargs):
     from minigan import nn
@@ -58,7 +66,8 @@ def _pair(torch, name, args, kwargs):
     return ours, theirs
 
 
-def bench_layer(torch, name, args, kwargs, shape, repeats):
+def bench_layer(torch, name, args, kwargs, shape, repeats, budget_s=BUDGET_S):
+    """Medians (minigan fwd, torch fwd, minigan bwd, torch bwd) in ms over at least `repeats` rounds."""
     rng = np.random.default_rng(0)
     x = rng.standard_normal(shape).astype(np.float32)
     ours, theirs = _pair(torch, name, args, kwargs)
@@ -86,11 +95,16 @@ def bench_layer(torch, name, args, kwargs, shape, repeats):
              (3, lambda: state["y"].backward(tdy), torch_setup)]
     flipped = [calls[1], calls[0], calls[3], calls[2]]
     rounds = [[], [], [], []]
-    for r in range(repeats + 2):
+    r, total = 0, repeats + 2
+    while r < total:
+        t0 = time.perf_counter()
         for i, fn, setup in (flipped if r % 2 else calls):
             ms = median_ms(fn, repeats=1, warmup=0, setup=setup)
             if r >= 2:  # the first two rounds warm up caches and allocators
                 rounds[i].append(ms)
+        if r == 1:  # a fast layer gets more rounds, as many as fit in `budget_s` (at most MAX_ROUNDS)
+            total = 2 + min(MAX_ROUNDS, max(repeats, int(budget_s / max(time.perf_counter() - t0, 1e-9))))
+        r += 1
     return tuple(float(np.median(t)) for t in rounds)  # minigan fwd, torch fwd, minigan bwd, torch bwd
 
 

@@ -32,6 +32,12 @@ def _args_text(args, kwargs):
     return "(" + ", ".join([repr(a) for a in args] + [f"{k}={v!r}" for k, v in kwargs.items()]) + ")"
 
 
+def bench_layers_rounds():
+    import bench_layers
+
+    return bench_layers.MAX_ROUNDS
+
+
 def layer_section(torch, repeats):
     import bench_layers
 
@@ -198,7 +204,8 @@ def main(argv=None):
         "",
         f"Measured {datetime.date.today().isoformat()} by `python benchmarks/run.py"
         f"{' --quick' if args.quick else ''}`; medians of {repeats} runs, minigan and torch taking turns, "
-        "float32.",
+        "float32 (a layer takes more rounds, as many as fit in about a second, up to "
+        f"{bench_layers_rounds()}).",
         "",
         f"Machine: {machine_line(torch)}.",
         "",
