@@ -6,7 +6,7 @@ import pytest
 
 from minigan.data.codec import Codec
 from minigan.data.prepare import prepare_synthetic
-from minigan.models import Generator
+from minigan.models import ConvTransposeGenerator, Generator, LabelledGenerator
 from minigan.nn import BatchNorm2d
 from minigan.train import GANTrainer, get_preset
 from minigan.train.average import standing_statistics, update_average
@@ -56,6 +56,33 @@ def test_standing_statistics_average_the_batch_statistics():
         np.testing.assert_allclose(m.running_mean, mean, rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(m.running_var, var, rtol=1e-12)
         assert int(m.num_batches_tracked) == 4
+
+
+@pytest.mark.parametrize("make", [
+    lambda rng: Generator(dim_z=5, num_classes=3, width=16, rng=rng),
+    lambda rng: LabelledGenerator(dim_z=5, num_classes=3, width=16, rng=rng),
+    lambda rng: ConvTransposeGenerator(dim_z=5, num_classes=3, width=16, rng=rng),
+])
+def test_standing_statistics_stop_after_the_last_norm_with_the_same_bits(make):
+    # The passes end at the last block with a batch norm: the statistics are those of whole
+    # forward passes, to the last bit, and the partial pass is the full one's intermediate.
+    G = make(np.random.default_rng(3))
+    full = copy.deepcopy(G)
+    object.__setattr__(full, "through_last_norm", full.forward)  # the whole forward, as before
+    standing_statistics(G, seed=7, n_batches=3, batch_size=6)
+    standing_statistics(full, seed=7, n_batches=3, batch_size=6)
+    buffers = dict(G.named_buffers())
+    assert any(name.endswith("running_var") for name in buffers)
+    for name, value in full.named_buffers():
+        np.testing.assert_array_equal(buffers[name], value, err_msg=name)
+    z, labels = np.random.default_rng(1).standard_normal((4, 5)).astype(np.float32), np.arange(4) % 3
+    G.eval()
+    h = G.through_last_norm(z, labels)  # (4, 2, 32, 32): the output of block 2, before the last block
+    assert h.shape == (4, G.channels[3], 32, 32)
+    last = G.blocks[3]
+    image = last(h, labels) if isinstance(G, LabelledGenerator) else last(h)
+    np.testing.assert_array_equal(image, G(z, labels))
+    G.clear_cache()
 
 
 @pytest.fixture(scope="module")

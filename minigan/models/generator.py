@@ -153,7 +153,8 @@ class _ConditionalGenerator(Module):
         out[np.arange(len(labels)), labels] = 1
         return out
 
-    def forward(self, z, labels):
+    def _projected(self, z, labels):
+        """Checked inputs through the projection: (h (N, width, 4, 4), labels (N,) intp)."""
         check_input(self, z, ndim=2, dtype=self.dtype, name="z")
         if z.shape[1] != self.dim_z:
             raise ValueError(f"{type(self).__name__}: expected z of shape (N, {self.dim_z}), "
@@ -162,15 +163,37 @@ class _ConditionalGenerator(Module):
         labels = check_labels(self, labels, self.num_classes, N)
         h = np.concatenate([z, self.one_hot(labels)], axis=1)  # (N, dim_z + C)
         h = self.project(h.reshape(N, -1, 1, 1))  # (N, 16 * width, 1, 1)
-        h = self.reshape(h)  # (N, width, 4, 4)
+        return self.reshape(h), labels  # (N, width, 4, 4)
+
+    def forward(self, z, labels):
+        h, labels = self._projected(z, labels)  # (N, width, 4, 4)
         out = self._run_blocks(h, labels)  # (N, 3, 64, 64)
         if self.kinematic is not None:
             out = self.kinematic(out, self.codec)  # (N, 3, 64, 64), no longer bounded by the tanh
         self._keep_cache(out.shape)
         return out
 
-    def _run_blocks(self, h, labels):
-        return self.blocks(h)  # the labels enter at the projection only (the paper)
+    def through_last_norm(self, z, labels):
+        """The forward pass up to the output of the last block with a BatchNorm2d, in the current mode.
+
+        What a batch norm sees depends on the layers before it only: measuring the statistics
+        (`train.average.standing_statistics`) needs no more, and the last block, at 64x64, and the
+        kinematic output are over a third of the forward's time at the tiny preset's widths. No
+        backward follows (the caller clears the caches).
+
+        Shapes: z (N, dim_z), labels (N,) -> (N, c, s, s), the output of that block (s = 32 here).
+        """
+        h, labels = self._projected(z, labels)  # (N, width, 4, 4)
+        last = max((i for i, block in enumerate(self.blocks)
+                    if any(isinstance(m, BatchNorm2d) for m in block.modules())), default=-1)
+        return self._run_blocks(h, labels, stop=last + 1)  # (N, c, s, s)
+
+    def _run_blocks(self, h, labels, stop=None):
+        if stop is None:
+            return self.blocks(h)  # the labels enter at the projection only (the paper)
+        for block in list(self.blocks)[:stop]:
+            h = block(h)
+        return h
 
     def backward(self, dout):
         """dL/d(images) (N, 3, 64, 64) -> dL/dz (N, dim_z); parameter gradients accumulate."""

@@ -54,8 +54,8 @@ class LabelledGenerator(Generator):
                                        channels)
         self.upsample = upsample
 
-    def _run_blocks(self, h, labels):
-        for block in self.blocks:
+    def _run_blocks(self, h, labels, stop=None):
+        for block in list(self.blocks)[:stop]:
             h = block(h, labels)  # (N, c', 2s, 2s)
         return h
 

@@ -43,9 +43,11 @@ def standing_statistics(generator, seed, n_batches=STANDING_BATCHES, batch_size=
                 m.reset_running_stats()
                 m.momentum = None  # torch's cumulative average: each batch counts 1 / n_batches
             generator.train()
+            # The layers after the last batch norm change no statistic: the forward stops there.
+            forward = getattr(generator, "through_last_norm", generator)
             for _ in range(n_batches):
                 z = rng.standard_normal((batch_size, generator.dim_z)).astype(generator.dtype)  # (B, dim_z)
-                generator(z, labels)
+                forward(z, labels)
                 labels = np.roll(labels, 1)
         finally:
             for m, momentum in zip(norms, momenta):
