@@ -168,6 +168,22 @@ def test_chunk_boundaries(cls, case, rng, torch, monkeypatch):
     test_matches_torch_float64(cls, case, rng, torch)
 
 
+@pytest.mark.parametrize("cls, case", ALL_CASES + [
+    (Conv2d, ((2, 4, 6, 6), 3, 3, 1, 0, False)),  # G's blocks: a reflection-padded input, padding 0
+    (Conv2d, ((2, 3, 6, 8), 4, 4, 2, 0, True)),  # stride 2 without padding: four phases fill the grid
+])
+def test_buffers_left_unzeroed_are_written_before_they_are_read(cls, case, rng, torch, monkeypatch):
+    # The grid buffers made with `_empty` skip the memset: filled with NaN here, any position read
+    # before it is written would reach the output or a gradient. Small chunks cross every boundary.
+    def nan_empty(shape, dtype):
+        return np.full(shape, np.nan, dtype=dtype)
+
+    monkeypatch.setattr(conv_grid, "_empty", nan_empty)
+    monkeypatch.setattr(conv_grid, "_CHUNK_BYTES", 1)
+    monkeypatch.setattr(conv_grid, "_MIN_CHUNK", 7)
+    test_matches_torch_float64(cls, case, rng, torch)
+
+
 def test_kernels_without_bias_return_none(rng):
     x = rng.standard_normal((1, 2, 5, 5))
     out, cache = conv2d_forward(x, rng.standard_normal((3, 2, 3, 3)), None, 1, 1)

@@ -36,6 +36,9 @@ from ._blocks import over_samples
 # 16 MB is below glibc's 32 MB mmap threshold, so chunk buffers are reused, not re-mapped each time.
 _CHUNK_BYTES = 1 << 24
 _MIN_CHUNK = 256
+# np.empty for the buffers every position of which is written before it is read: a name of its own
+# so that a test can fill them with NaN and see that none is read unwritten.
+_empty = np.empty
 _MAX_CHUNK = 1 << 16  # a bound on the strided slices handed to BLAS; longer ones measured slower
 
 
@@ -96,15 +99,28 @@ def _phases(g):
             yield a, b, (slice(h0, None, sh), slice(w0, None, sw)), (slice(u0, u0 + nh), slice(v0, v0 + nw))
 
 
+def _covers(phases, g):
+    """Whether the copies of the phases write every position of the grid (no padding to keep zero)."""
+    Hs, Ws = g.phase_hw
+    return all((u.start, u.stop, v.start, v.stop) == (0, Hs, 0, Ws) for _, _, _, (u, v) in phases)
+
+
 def input_to_grid(x, g):
     """(N, C, H, W) -> zero-padded, space-to-depth, flattened grid (Cg, margin + L + margin)."""
     N, C, _, _ = g.x_shape
     (sh, sw), (Hs, Ws), L, M = g.stride, g.phase_hw, g.columns, g.margin
-    flat = np.zeros((C * sh * sw, M + L + M), dtype=x.dtype)
+    phases = list(_phases(g))
+    if _covers(phases, g):
+        # G's convolutions (reflection-padded input, padding 0): the copies write the whole grid,
+        # so only the margins are zeroed, not all of it first (a 71 MB memset at the paper's last block).
+        flat = _empty((C * sh * sw, M + L + M), dtype=x.dtype)
+        flat[:, :M] = 0
+        flat[:, M + L:] = 0
+    else:
+        flat = np.zeros((C * sh * sw, M + L + M), dtype=x.dtype)
     # Space-to-depth: phase (a, b) of the padded input becomes sh*sw more channels, so every
     # convolution below is stride 1 and its shifted slices are contiguous (no strided gathers).
     grid = flat[:, M:M + L].reshape(C, sh, sw, N, Hs, Ws)  # a view: writes land in flat
-    phases = list(_phases(g))
 
     def block(i0, i1):  # a few samples at a time, on the thread pool
         for a, b, (rows, cols), (u, v) in phases:
@@ -208,6 +224,15 @@ def _matmul_nt(a, b):
     return a @ b.T if a.shape[0] >= b.shape[0] else (b @ a.T).T
 
 
+def _dx_for_products(Cg, L, M, dtype):
+    """dx (Cg, margin + L + margin) for the products that write its columns from `margin` on:
+    only the left margin, which none of them writes, is zeroed (a memset of all of dx cost as much
+    as a pass over it; `input_from_grid` reads the L columns between the margins only)."""
+    dx = _empty((Cg, M + L + M), dtype=dtype)
+    dx[:, :M] = 0
+    return dx
+
+
 def _shifted_dy(dy_flat, g, stop):
     """im2col of dy with the negated offsets (the rows of S_k^T dy), chunk by chunk: (q0, q1, (K*F, m))."""
     negated = [-shift for shift in g.offsets]
@@ -244,8 +269,8 @@ def grid_input_grad(dy_flat, kernels, g):
     """dx = sum_k S_k^T W_k^T dy: dy (F, margin + L + margin) -> dx (Cg, margin + L + margin)."""
     K, F, Cg = kernels.shape
     L, M = g.columns, g.margin
-    dx = np.zeros((Cg, M + L + M), dtype=dy_flat.dtype)
     if F < Cg:  # shift dy (im2col with negated offsets), one product per chunk
+        dx = _dx_for_products(Cg, L, M, dy_flat.dtype)
         w_stacked = kernels.reshape(K * F, Cg)  # rows (k, f)
         # Columns up to L + margin (those past L land in dx's margin), the chunks `grid_backward`
         # cuts for both gradients: a product with other column counts can round some columns
@@ -254,6 +279,7 @@ def grid_input_grad(dy_flat, kernels, g):
         for q0, q1, dy_cols in _shifted_dy(dy_flat, g, L + M):
             np.matmul(w_stacked.T, dy_cols, out=dx[:, M + q0:M + q1])  # (Cg, m)
     else:  # col2im: one product per chunk, then K shifted adds into dx
+        dx = np.zeros((Cg, M + L + M), dtype=dy_flat.dtype)
         w_wide_t = np.ascontiguousarray(kernels.transpose(0, 2, 1)).reshape(K * Cg, F)  # rows (k, c)
         for q0, q1 in _chunks(L, K * Cg, dy_flat.itemsize):
             dx_cols = (w_wide_t @ dy_flat[:, M + q0:M + q1]).reshape(K, Cg, q1 - q0)  # (K, Cg, m)
@@ -294,7 +320,7 @@ def grid_backward(x_flat, dy_flat, kernels, g, input_grad=True, weight_grad=True
     # One im2col of dy per chunk feeds both products: saves a second gather of K*F rows.
     L, M = g.columns, g.margin
     w_stacked = kernels.reshape(K * F, Cg)  # rows (k, f)
-    dx = np.zeros((Cg, M + L + M), dtype=dy_flat.dtype)
+    dx = _dx_for_products(Cg, L, M, dy_flat.dtype)
     dw_stacked = np.zeros((K * F, Cg), dtype=dy_flat.dtype)
     for q0, q1, dy_cols in _shifted_dy(dy_flat, g, L + M):
         np.matmul(w_stacked.T, dy_cols, out=dx[:, M + q0:M + q1])  # columns past L land in the margin
