@@ -36,10 +36,10 @@ from ._blocks import over_samples
 # 16 MB is below glibc's 32 MB mmap threshold, so chunk buffers are reused, not re-mapped each time.
 _CHUNK_BYTES = 1 << 24
 _MIN_CHUNK = 256
+_MAX_CHUNK = 1 << 16  # a bound on the strided slices handed to BLAS; longer ones measured slower
 # np.empty for the buffers every position of which is written before it is read: a name of its own
 # so that a test can fill them with NaN and see that none is read unwritten.
 _empty = np.empty
-_MAX_CHUNK = 1 << 16  # a bound on the strided slices handed to BLAS; longer ones measured slower
 
 
 @dataclass(frozen=True)
