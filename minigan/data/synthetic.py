@@ -17,7 +17,6 @@ angles (`synthetic_actions`); forward kinematics on the joint tree turns them in
 planted ankles do not slide), flights are added for jumps, and the body is turned and placed.
 """
 import multiprocessing
-import os
 import sys
 import warnings
 from concurrent.futures import ProcessPoolExecutor
@@ -28,6 +27,7 @@ from functools import partial
 import numpy as np
 from tqdm import tqdm
 
+from ..nn.functional._blocks import usable_cores
 from ..skeleton import NUM_JOINTS, PARENTS
 from .synthetic_actions import ACTIONS, DIR_BONES, Context, rest_controls
 from .synthetic_actions_daily import DAILY_ACTIONS
@@ -281,8 +281,7 @@ _CHUNK = 16  # sequences per hand-off to a worker: ~0.1 s of work against ~1 ms 
 
 def _default_workers():
     """The cores this process may use, at most 4."""
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    return max(1, min(4, cores))
+    return max(1, min(4, usable_cores()))
 
 
 def _one_job(job, seed, performers, glitch_rate, noise):

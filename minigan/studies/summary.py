@@ -7,6 +7,7 @@ import os
 import platform
 import time
 
+from minigan.nn.functional._blocks import usable_cores
 from minigan.studies import claims
 from minigan.studies.stats import fmt, fmt_mean_std, mean_std
 
@@ -77,7 +78,7 @@ def _sizes_text(ctx, records):
 
 def threads_text():
     """How many cores the BLAS may use: timings depend on it, and two studies may share a machine."""
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    cores = usable_cores()
     threads = os.environ.get("OMP_NUM_THREADS") or os.environ.get("OPENBLAS_NUM_THREADS")
     return f"{threads} thread(s) of {cores} cores" if threads else f"{cores} cores"
 

@@ -28,12 +28,16 @@ SUM_BLOCK_BYTES = 1 << 19
 _MIN_PARALLEL_BYTES = 1 << 20
 
 
+def usable_cores():
+    """The cores this process may use (its CPU affinity where the OS tells it)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
 def _default_threads():
     """MINIGAN_BLOCK_THREADS if set, else the cores this process may use (at most 4)."""
     if os.environ.get("MINIGAN_BLOCK_THREADS"):
         return max(1, int(os.environ["MINIGAN_BLOCK_THREADS"]))
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    return max(1, min(4, cores))
+    return max(1, min(4, usable_cores()))
 
 
 THREADS = _default_threads()
