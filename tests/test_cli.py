@@ -142,6 +142,19 @@ def test_the_options_beyond_the_paper_reach_the_config(capsys, tmp_path):
                     "ema must lie in [0, 1)")
 
 
+def test_d_r1_reaches_the_config_and_its_errors_are_one_line(capsys, tmp_path):
+    from minigan.train import load_checkpoint
+
+    run = tmp_path / "r1"
+    assert main(["train", *SMALL, "--d-r1", "0.05", "--d-r1-every", "2", "--out", str(run)]) == 0
+    ck = load_checkpoint(run)
+    assert ck.config["d_r1"] == 0.05 and ck.config["d_r1_every"] == 2
+    bad = ["--out", str(tmp_path / "bad")]
+    _one_line_error(capsys, ["train", *SMALL, "--d-r1", "1", "--d-mbstd", "2", *bad],
+                    "d_r1 and d_mbstd cannot be combined")
+    _one_line_error(capsys, ["train", *SMALL, "--d-r1", "-1", *bad], "d_r1 must be 0")
+
+
 def test_g_channels_train_sample_and_resume(capsys, tmp_path):
     run = tmp_path / "run"
     assert main(["train", *SMALL, "--g-channels", "8,12,2,4", "--out", str(run)]) == 0

@@ -58,6 +58,11 @@ def add_training_options(parser):
     g.add_argument("--g-mode-seeking", type=float, metavar="W",
                    help="ask G for each label twice and add W x the mode-seeking term (MSGAN) to its "
                         "loss (not in the paper; 0: off, the paper; tiny: 0.1)")
+    g.add_argument("--d-r1", type=float, metavar="GAMMA",
+                   help="add the R1 penalty (GAMMA / 2 x the squared gradient of D's logit at the real "
+                        "images, Mescheder et al. 2018) to D's loss (not in the paper; 0: off)")
+    g.add_argument("--d-r1-every", type=int, metavar="K",
+                   help="take the R1 penalty every K steps with K x GAMMA (lazy, as StyleGAN2; default 16)")
     g.add_argument("--g-kinematic", choices=["off", "own", "data"],
                    help="G's output re-made along the kinematic tree with bones that keep their length: "
                         "each sequence's own mean length or the training data's (not in the paper; "
@@ -100,7 +105,7 @@ def config_from_args(args, preset):
         sample_every=args.sample_every, d_projection=args.d_projection, ema=args.ema, g_labels=args.g_labels,
         d_mbstd=args.d_mbstd, bone_weight=args.bone_weight, d_mismatch=args.d_mismatch,
         g_mode_seeking=args.g_mode_seeking, g_kinematic=args.g_kinematic, keep_every=args.keep_every,
-        g_channels=args.g_channels,
+        g_channels=args.g_channels, d_r1=args.d_r1, d_r1_every=args.d_r1_every,
     )
 
 
@@ -145,7 +150,7 @@ def run_training(config, out, resume=False, progress=True, classifier=None, eval
 RESUME_CHANGES = ("epochs", "sample_every", "evaluate_every", "keep_every")
 OPTIONS = ("batch_size", "lr", "beta1", "seed", "width", "d_width", "dim_z", "generator", "upsample",
            "n_per_class", "d_projection", "ema", "g_labels", "d_mbstd", "bone_weight", "d_mismatch",
-           "g_mode_seeking", "g_kinematic", "g_channels", "epochs",
+           "g_mode_seeking", "g_kinematic", "g_channels", "d_r1", "d_r1_every", "epochs",
            "sample_every", "evaluate_every", "keep_every")
 
 

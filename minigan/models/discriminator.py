@@ -204,7 +204,9 @@ class Discriminator(Module):
         return {"num_classes": self.num_classes, "width": self.width, "projection": self.projection,
                 "minibatch_std": self.minibatch_std}
 
-    def forward(self, x, labels):
+    def forward(self, x, labels, logits=False):
+        """(N,) probabilities that x is real; with `logits` the logits before the sigmoid (for the R1
+        penalty, `train/r1.py`, whose gradient is the logit's); `backward` then takes dL/d(logit)."""
         check_input(self, x, ndim=4, channels=IMAGE_CHANNELS, dtype=self.dtype, name="x")
         if x.shape[2:] != (IMAGE_SIZE, IMAGE_SIZE):
             raise ValueError(
@@ -217,21 +219,24 @@ class Discriminator(Module):
         logit = self.head[0](h if self.mbstd is None else self.mbstd(h))  # (N, 1, 1, 1)
         if self.projection:
             logit = logit + self.embed(h.reshape(len(h), -1), labels).reshape(logit.shape)  # (N, 1, 1, 1)
-        prob = self.head[1](logit)  # (N, 1, 1, 1)
-        self._keep_cache((prob.shape, h.shape))
-        return prob.reshape(-1)  # (N,)
+        self._keep_cache((logit.shape, h.shape, logits))
+        if logits:
+            return logit.reshape(-1)  # (N,)
+        return self.head[1](logit).reshape(-1)  # (N,)
 
     def backward(self, dprob, input_grad=True):
         """dL/d(prob) (N,) -> dL/dx (N, 3, 64, 64); parameter gradients accumulate.
 
         `input_grad=False` returns None: D's own step needs only the parameter gradients, and the
         first layer then skips its input-gradient product."""
-        prob_shape, h_shape = self._take_cache()
-        if not isinstance(dprob, np.ndarray) or dprob.shape != prob_shape[:1]:
+        logit_shape, h_shape, logits = self._take_cache()
+        if not isinstance(dprob, np.ndarray) or dprob.shape != logit_shape[:1]:
             raise ValueError(
-                f"Discriminator.backward: expected dprob of shape {prob_shape[:1]}, got {np.shape(dprob)}"
+                f"Discriminator.backward: expected dprob of shape {logit_shape[:1]}, got {np.shape(dprob)}"
             )
-        dlogit = self.head[1].backward(dprob.reshape(prob_shape))  # (N, 1, 1, 1)
+        dlogit = dprob.reshape(logit_shape)  # (N, 1, 1, 1): the forward pass returned the logits
+        if not logits:
+            dlogit = self.head[1].backward(dlogit)  # (N, 1, 1, 1)
         dh = self.head[0].backward(dlogit)  # (N, 8w, 4, 4), or (N, 8w + 1, 4, 4) with the minibatch std
         if self.mbstd is not None:
             dh = self.mbstd.backward(dh)  # (N, 8w, 4, 4)

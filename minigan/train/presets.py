@@ -50,6 +50,8 @@ class TrainConfig:
     bone_weight: float = 0.0  # weight of the bone-stretch penalty in G's loss (`bone_penalty.py`); 0: off
     d_mismatch: float = 0.0  # weight of D's real-images-with-wrong-labels term (`trainer.py`); 0: off
     g_mode_seeking: float = 0.0  # weight of the mode-seeking term in G's loss (`mode_seeking.py`); 0: off
+    d_r1: float = 0.0  # gamma of the R1 penalty on D's logit at the real images (`r1.py`); 0: off
+    d_r1_every: int = 16  # steps between R1 penalty passes (gamma scaled by it: StyleGAN2's lazy R1)
     g_kinematic: str = "off"  # G's output through bones that keep their length: "own" or "data" lengths
     # (`models/kinematic.py`); "off"
     g_channels: tuple = ()  # the input channels of G's four blocks, e.g. (160, 80, 16, 8); (): the halving
@@ -92,6 +94,15 @@ class TrainConfig:
             raise ValueError(f"TrainConfig: bone_weight must be 0 (off) or positive, got {self.bone_weight}")
         if not self.d_mismatch >= 0:
             raise ValueError(f"TrainConfig: d_mismatch must be 0 (off) or positive, got {self.d_mismatch}")
+        if not self.d_r1 >= 0:
+            raise ValueError(f"TrainConfig: d_r1 must be 0 (off) or positive, got {self.d_r1}")
+        if not (isinstance(self.d_r1_every, int) and self.d_r1_every >= 1):
+            raise ValueError(f"TrainConfig: d_r1_every must be a positive integer, got {self.d_r1_every!r}")
+        if self.d_r1 and self.d_mbstd:
+            # The channel's square root makes D so curved that the penalty's float32 central
+            # difference (`r1.py`) is off by O(1) at any step rounding allows.
+            raise ValueError("TrainConfig: d_r1 and d_mbstd cannot be combined (the R1 gradient's "
+                             "finite difference is not accurate through the minibatch-std channel)")
         if not self.g_mode_seeking >= 0:
             raise ValueError(f"TrainConfig: g_mode_seeking must be 0 (off) or positive, "
                              f"got {self.g_mode_seeking}")

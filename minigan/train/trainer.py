@@ -29,6 +29,7 @@ from minigan.train.bone_penalty import BonePenalty
 from minigan.train.build import build_models
 from minigan.train.mode_seeking import ModeSeeking, paired_labels
 from minigan.train.presets import TrainConfig
+from minigan.train.r1 import r1_gradient
 
 
 def _check_finite(name, value):
@@ -57,7 +58,7 @@ def reuse_large_buffers():
 
 
 def train_step(G, D, opt_g, opt_d, criterion, x, y, z, penalty=None, penalty_weight=0.0, y_wrong=None,
-               mismatch_weight=0.0, y_fake=None, seeking=None, seeking_weight=0.0):
+               mismatch_weight=0.0, y_fake=None, seeking=None, seeking_weight=0.0, r1_gamma=0.0):
     """One D update then one G update. Shapes: x (N, 3, 64, 64), y (N,) int, z (N, dim_z).
 
     `penalty` (images -> (value, dimages)), optional: added to G's loss with `penalty_weight`.
@@ -67,6 +68,7 @@ def train_step(G, D, opt_g, opt_d, criterion, x, y, z, penalty=None, penalty_wei
     `y_fake` (N,) int, optional: the labels G is asked for (default: `y`, the real batch's).
     `seeking` ((images, z) -> (value, dimages)), optional: added to G's loss with `seeking_weight`
     (the mode-seeking term, `mode_seeking.py`).
+    `r1_gamma` > 0: D's step also takes the gradient of the R1 penalty with this gamma (`r1.py`).
 
     Returns {"loss_d", "loss_g", "d_real", "d_fake"} as floats (d_*: mean D output before D's update).
     Raises FloatingPointError as soon as an output or a loss is NaN or infinite.
@@ -98,6 +100,8 @@ def train_step(G, D, opt_g, opt_d, criterion, x, y, z, penalty=None, penalty_wei
     D.backward(criterion.backward(1.0), input_grad=False)  # D's step ignores G: no input gradient
     loss_d = float(loss_real) + float(loss_fake) + loss_wrong
     _check_finite("Loss_D", loss_d)
+    if r1_gamma:
+        _check_finite("the R1 penalty", r1_gradient(D, x, y, r1_gamma))  # adds to D's gradients
     opt_d.step()
 
     # -- G step: the same fakes, scored by the updated D, labelled 1 ------------------------------
@@ -162,9 +166,13 @@ class GANTrainer:
         y_fake, seeking = None, None
         if self.config.g_mode_seeking:  # each label twice, with two codes: draws nothing
             y_fake, seeking = paired_labels(y), ModeSeeking()
+        r1_gamma = 0.0
+        if self.config.d_r1 and self.iteration % self.config.d_r1_every == 0:
+            # Lazy R1: every d_r1_every steps with gamma times that interval, the same on average.
+            r1_gamma = self.config.d_r1 * self.config.d_r1_every
         stats = train_step(self.G, self.D, self.opt_g, self.opt_d, self.criterion, x, y, z, penalty,
                            self.config.bone_weight, y_wrong, self.config.d_mismatch, y_fake, seeking,
-                           self.config.g_mode_seeking)
+                           self.config.g_mode_seeking, r1_gamma)
         if self.G_avg is not None:
             update_average(self.G_avg, self.G, self.config.ema)
             self._avg_statistics_stale = True
