@@ -98,8 +98,23 @@ def mode_seeking(torch, weight):
     return term
 
 
+def r1_penalty(torch, D, x, y, gamma):
+    """Add the gradient of minigan's R1 penalty (`minigan/train/r1.py`) to D's: here by torch's double
+    backward. D's running statistics are left as they were, as minigan leaves them."""
+    norms = [m for m in D.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
+    saved = [(m.running_mean.clone(), m.running_var.clone(), m.num_batches_tracked.clone()) for m in norms]
+    x = x.detach().requires_grad_(True)
+    (g,) = torch.autograd.grad(D(x, y, logits=True).sum(), x, create_graph=True)  # (N, 3, 64, 64)
+    (0.5 * gamma * g.pow(2).sum() / len(x)).backward()
+    with torch.no_grad():
+        for m, (mean, var, count) in zip(norms, saved):
+            m.running_mean.copy_(mean)
+            m.running_var.copy_(var)
+            m.num_batches_tracked.copy_(count)
+
+
 def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcontext, penalty=None,
-               y_wrong=None, mismatch=0.0, seeking=None):
+               y_wrong=None, mismatch=0.0, seeking=None, r1_gamma=0.0):
     """One D update then one G update, as `minigan.train.loop.train_step`. Shapes: x (N, 3, 64, 64),
     y (N,) int64, z (N, dim_z). Returns the losses and mean D outputs as 0-d tensors (no device sync).
 
@@ -108,6 +123,7 @@ def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcont
     `penalty`: a function of the fakes added to G's loss (`bone_penalty`), or None.
     `y_wrong`: labels unlike y (N,), or None; D also learns to call x with them fake, weight `mismatch`.
     `seeking`: the mode-seeking term (`mode_seeking`), or None; G is then asked for paired labels.
+    `r1_gamma` > 0: D's step also takes the R1 penalty's gradient with this gamma (`r1_penalty`).
     """
     bce = torch.nn.functional.binary_cross_entropy
     ones = torch.ones(len(y), dtype=x.dtype, device=x.device)  # (N,)
@@ -130,6 +146,8 @@ def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcont
     p_fake = D(fake.detach(), y_fake)  # (N,)
     loss_fake = bce(p_fake, zeros)
     loss_fake.backward()
+    if r1_gamma:
+        r1_penalty(torch, D, x, y, r1_gamma)
     opt_d.step()
 
     # G step: the same fakes, scored by the updated D, labelled 1.
@@ -210,6 +228,8 @@ class TorchRun:
         self.penalty = bone_penalty(torch, self.data, self.config.bone_weight, dtype)  # None: no penalty
         self.seeking = mode_seeking(torch, self.config.g_mode_seeking)  # None: no mode-seeking term
         if distributed:
+            if self.config.d_r1:  # DistributedDataParallel has no double backward
+                raise ValueError("the R1 penalty (d_r1) is not supported under torchrun: train on one device")
             ids = [self.device.index] if self.device.type == "cuda" else None
             self.G_step = torch.nn.parallel.DistributedDataParallel(self.G, device_ids=ids)
             self.D_step = torch.nn.parallel.DistributedDataParallel(self.D, device_ids=ids)
@@ -220,8 +240,12 @@ class TorchRun:
         if bool(self.config.d_mismatch) != (y_wrong is not None):
             raise ValueError(f"TorchRun.step: d_mismatch is {self.config.d_mismatch}: pass y_wrong "
                              "exactly when it is on")
+        r1_gamma = 0.0
+        if self.config.d_r1 and self.iteration % self.config.d_r1_every == 0:  # lazy, as minigan's
+            r1_gamma = self.config.d_r1 * self.config.d_r1_every
         stats = train_step(self.torch, self.G_step, self.D_step, self.opt_g, self.opt_d, x, y, z,
-                           self.d_no_sync, self.penalty, y_wrong, self.config.d_mismatch, self.seeking)
+                           self.d_no_sync, self.penalty, y_wrong, self.config.d_mismatch, self.seeking,
+                           r1_gamma)
         if self.G_avg is not None:
             update_average(self.torch, self.G_avg, self.G, self.config.ema)
         return stats

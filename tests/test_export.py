@@ -17,16 +17,18 @@ from minigan.train import GANTrainer, codec_info, get_preset, load_checkpoint, s
 from minigan.train.torch_checkpoint import export_checkpoint, import_checkpoint
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-# Three configurations: the tiny preset's options (projection D, averaged G, bilinear upsampling),
+# Four configurations: the tiny preset's options (projection D, averaged G, bilinear upsampling),
 # every other option (the label in G's blocks, D's minibatch std, the bone penalty, the
-# mismatched labels for D, the mode-seeking term, the kinematic output) and the
-# paper's plain model with the conv-transpose generator of section 4.3.
+# mismatched labels for D, the mode-seeking term, the kinematic output), the
+# paper's plain model with the conv-transpose generator of section 4.3, and the R1 penalty.
 CONFIGS = {
     "tiny": dict(name="tiny", dim_z=8, width=16, d_width=4, batch_size=6, seed=5),
     "options": dict(name="tiny", dim_z=8, width=16, d_width=4, batch_size=6, seed=4, g_labels=True, d_mbstd=3,
                     bone_weight=0.2, d_mismatch=0.5, g_mode_seeking=0.3, g_kinematic="data"),
     "convtranspose": dict(name="paper", dim_z=7, width=16, d_width=4, batch_size=6, seed=3,
                           generator="convtranspose", lr=1e-3),
+    # The R1 penalty (not with the minibatch std): at every second step, so the compared step has it.
+    "r1": dict(name="tiny", dim_z=8, width=16, d_width=4, batch_size=6, seed=6, d_r1=0.3, d_r1_every=2),
 }
 
 
@@ -245,3 +247,9 @@ def test_help_needs_no_torch(command):
     done = subprocess.run([sys.executable, "-c", code, command, "--help"], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith(f"usage: minigan {command}") and "--to" in done.stdout
+
+
+def test_the_r1_penalty_under_torchrun_is_refused(torch, data):
+    state = export_checkpoint(torch, trained(data, "r1").to_checkpoint(codec_info(data)))
+    with pytest.raises(ValueError, match="R1 penalty .* not supported under torchrun"):
+        load_example().TorchRun(torch, state, distributed=True)

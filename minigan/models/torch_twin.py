@@ -113,7 +113,8 @@ def torch_discriminator(torch, num_classes, width, projection=False, minibatch_s
     """The twin of `Discriminator` (`projection=True`: with the class projection term;
     `minibatch_std`: with the minibatch standard-deviation channel over groups of that size).
 
-    Shapes: forward(x (N, 3, 64, 64), labels (N,) int64) -> (N,) probabilities of "real".
+    Shapes: forward(x (N, 3, 64, 64), labels (N,) int64) -> (N,) probabilities of "real" (with
+    `logits=True` the logits before the sigmoid, as `Discriminator`'s).
     """
     nn = torch.nn
 
@@ -133,7 +134,7 @@ def torch_discriminator(torch, num_classes, width, projection=False, minibatch_s
             if projection:
                 self.embed = nn.Embedding(num_classes, 8 * w * 4 * 4)
 
-        def forward(self, x, labels):
+        def forward(self, x, labels, logits=False):
             maps = nn.functional.one_hot(labels, num_classes).to(x.dtype)[:, :, None, None]
             h = torch.cat([x, maps.expand(-1, -1, x.shape[2], x.shape[3])], dim=1)
             h = self.blocks(self.stem_act(self.stem(h)))
@@ -141,7 +142,7 @@ def torch_discriminator(torch, num_classes, width, projection=False, minibatch_s
             logit = self.head[0](seen).view(-1)
             if projection:
                 logit = logit + (self.embed(labels) * h.flatten(1)).sum(1)
-            return self.head[1](logit)
+            return logit if logits else self.head[1](logit)
 
     return TorchDiscriminator()
 
