@@ -7,7 +7,8 @@ are the remaining rows. Medians over a few steps after one warm-up step.
 
 The step is the preset's own training step (`GANTrainer.step`): for `tiny` that includes its extra
 terms (the matching-aware D's pass on mismatched labels, mode seeking, the averaged G's update), so
-the rows say where `minigan demo`'s time goes; `paper` has none of them.
+the rows say where `minigan demo`'s time goes; `paper` has none of them. The R1 penalty of `tiny`
+comes at every 16th step only (~3% of the time on average): the warm-up step has it, the medians not.
 """
 import collections
 import time
@@ -80,6 +81,7 @@ def profile(preset="paper", steps=3, batch=None, num_classes=None):
         totals.clear()
         t0 = time.perf_counter()
         trainer.step(x, y)
+        trainer.iteration += 1  # as the training loop counts: the R1 penalty comes every 16th step
         if i:  # the first step warms up
             steps_ms.append(1e3 * (time.perf_counter() - t0))
             runs.append(dict(totals))

@@ -24,10 +24,11 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 CONFIGS = {
     "tiny": dict(name="tiny", dim_z=8, width=16, d_width=4, batch_size=6, seed=5),
     "options": dict(name="tiny", dim_z=8, width=16, d_width=4, batch_size=6, seed=4, g_labels=True, d_mbstd=3,
-                    bone_weight=0.2, d_mismatch=0.5, g_mode_seeking=0.3, g_kinematic="data"),
+                    bone_weight=0.2, d_mismatch=0.5, g_mode_seeking=0.3, g_kinematic="data", d_r1=0.0),
     "convtranspose": dict(name="paper", dim_z=7, width=16, d_width=4, batch_size=6, seed=3,
                           generator="convtranspose", lr=1e-3),
-    # The R1 penalty (not with the minibatch std): at every second step, so the compared step has it.
+    # The R1 penalty (the tiny preset's; not with the minibatch std) at every second step, so that the
+    # compared step has it.
     "r1": dict(name="tiny", dim_z=8, width=16, d_width=4, batch_size=6, seed=6, d_r1=0.3, d_r1_every=2),
 }
 

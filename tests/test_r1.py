@@ -142,7 +142,7 @@ def test_the_trainer_takes_r1_every_k_steps_with_k_times_gamma(data, monkeypatch
                         lambda D, x, y, gamma: calls.append(gamma) or real(D, x, y, gamma))
     small = dict(dim_z=6, width=8, d_width=2, batch_size=6, seed=3, g_mode_seeking=0.0, d_mismatch=0.0)
     on = GANTrainer(get_preset("tiny", d_r1=0.5, d_r1_every=3, **small), data.num_classes, Codec.of(data))
-    off = GANTrainer(get_preset("tiny", **small), data.num_classes, Codec.of(data))
+    off = GANTrainer(get_preset("tiny", d_r1=0.0, **small), data.num_classes, Codec.of(data))
     x, y = data.images[:6], data.labels[:6]
     for _ in range(4):
         for t in (on, off):
@@ -178,10 +178,11 @@ def test_train_step_adds_the_r1_gradient_to_d_only(data):
 
 
 def test_paper_preset_has_no_r1_and_bad_values_are_refused():
-    assert get_preset("paper").d_r1 == 0 and get_preset("tiny").d_r1 == 0
+    assert get_preset("paper").d_r1 == 0 and get_preset("tiny").d_r1 == 0.01
     with pytest.raises(ValueError, match="d_r1 must be 0"):
         get_preset("tiny", d_r1=-1.0)
     with pytest.raises(ValueError, match="d_r1_every must be a positive integer"):
         get_preset("tiny", d_r1_every=0)
     with pytest.raises(ValueError, match="d_r1 and d_mbstd"):
-        get_preset("tiny", d_r1=1.0, d_mbstd=4)
+        get_preset("tiny", d_mbstd=4)  # the preset's R1 needs --d-r1 0 first
+    assert get_preset("tiny", d_r1=0.0, d_mbstd=4).d_mbstd == 4

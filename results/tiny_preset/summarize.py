@@ -62,7 +62,7 @@ def table(settings, runs):
     return "\n".join(lines)
 
 
-GROUPS = ("final", "width", "channels", "avx2", "kinematic", "round2", "outnoise", "before", "mismatch",
+GROUPS = ("final", "r1", "width", "channels", "avx2", "kinematic", "round2", "outnoise", "before", "mismatch",
           "combinations", "seeking", "balance", "settings", "levers", "screening")
 
 
