@@ -240,12 +240,9 @@ class TorchRun:
         if bool(self.config.d_mismatch) != (y_wrong is not None):
             raise ValueError(f"TorchRun.step: d_mismatch is {self.config.d_mismatch}: pass y_wrong "
                              "exactly when it is on")
-        r1_gamma = 0.0
-        if self.config.d_r1 and self.iteration % self.config.d_r1_every == 0:  # lazy, as minigan's
-            r1_gamma = self.config.d_r1 * self.config.d_r1_every
         stats = train_step(self.torch, self.G_step, self.D_step, self.opt_g, self.opt_d, x, y, z,
                            self.d_no_sync, self.penalty, y_wrong, self.config.d_mismatch, self.seeking,
-                           r1_gamma)
+                           self.config.r1_gamma_at(self.iteration))  # lazy, as minigan's
         if self.G_avg is not None:
             update_average(self.torch, self.G_avg, self.G, self.config.ema)
         return stats

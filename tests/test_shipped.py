@@ -80,10 +80,11 @@ def test_shipped_generator_is_small_and_its_samples_are_recognised():
     motions = sampling.sample(G, labels[:3], seed=0)  # (3, 100, 25, 3)
     assert motions.shape == (3, 100, 25, 3) and np.all(np.isfinite(motions))
     # data_samples/README.md records 0.907 of 250 samples per class recognised (0.90 of these 20 per
-    # class, a float32 rounding from a sample more or less: hence 0.85); the preset before's seed 0
-    # recognised 0.926, an untrained G about chance (1/C, 0.1).
+    # class: 180 of 200, at the bar, but the closest call's two best logits lie 0.03 apart, far
+    # beyond float32 rounding on another CPU); the preset before's seed 0 recognised 0.926, an
+    # untrained G about chance (1/C, 0.1).
     seen = classifier.adapt(images, G.codec.scaler)  # on the classifier's own scale
     predicted = np.argmax(classifier.logits(seen)[:, rows], axis=1)  # (20 C,)
     accuracy = float(np.mean(predicted == labels))
-    assert accuracy >= 0.85, f"shipped generator: {accuracy:.2f} of its samples recognised"
+    assert accuracy >= 0.9, f"shipped generator: {accuracy:.2f} of its samples recognised"
     assert not np.array_equal(shipped_generator(averaged=False).project.weight.data, G.project.weight.data)

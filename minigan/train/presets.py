@@ -125,6 +125,13 @@ class TrainConfig:
         known = {f.name for f in dataclasses.fields(cls)}
         return cls(**{k: v for k, v in d.items() if k in known})
 
+    def r1_gamma_at(self, iteration):
+        """The R1 penalty's gamma at the step after `iteration` completed ones: d_r1 * d_r1_every at
+        every d_r1_every-th step, 0 between (StyleGAN2's lazy regularisation, the same on average)."""
+        if self.d_r1 and iteration % self.d_r1_every == 0:
+            return self.d_r1 * self.d_r1_every
+        return 0.0
+
     def replace(self, **changes):
         """A copy with `changes` applied; None values are ignored (unset command-line options)."""
         return dataclasses.replace(self, **{k: v for k, v in changes.items() if v is not None})

@@ -166,13 +166,9 @@ class GANTrainer:
         y_fake, seeking = None, None
         if self.config.g_mode_seeking:  # each label twice, with two codes: draws nothing
             y_fake, seeking = paired_labels(y), ModeSeeking()
-        r1_gamma = 0.0
-        if self.config.d_r1 and self.iteration % self.config.d_r1_every == 0:
-            # Lazy R1: every d_r1_every steps with gamma times that interval, the same on average.
-            r1_gamma = self.config.d_r1 * self.config.d_r1_every
         stats = train_step(self.G, self.D, self.opt_g, self.opt_d, self.criterion, x, y, z, penalty,
                            self.config.bone_weight, y_wrong, self.config.d_mismatch, y_fake, seeking,
-                           self.config.g_mode_seeking, r1_gamma)
+                           self.config.g_mode_seeking, self.config.r1_gamma_at(self.iteration))
         if self.G_avg is not None:
             update_average(self.G_avg, self.G, self.config.ema)
             self._avg_statistics_stale = True
