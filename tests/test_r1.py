@@ -178,7 +178,7 @@ def test_train_step_adds_the_r1_gradient_to_d_only(data):
 
 
 def test_paper_preset_has_no_r1_and_bad_values_are_refused():
-    assert get_preset("paper").d_r1 == 0 and get_preset("tiny").d_r1 == 0.01
+    assert get_preset("paper").d_r1 == 0 and get_preset("tiny").d_r1 == 0.02
     with pytest.raises(ValueError, match="d_r1 must be 0"):
         get_preset("tiny", d_r1=-1.0)
     with pytest.raises(ValueError, match="d_r1_every must be a positive integer"):

@@ -155,15 +155,16 @@ PRESETS = {
     # seeds in results/tiny_preset/ (sections "Combinations" and "Mode seeking"). G's output goes
     # through bones of the data's mean lengths (`models/kinematic.py`; section "A kinematic output").
     # Minibatch std, the bone penalty and a longer average (0.995) did not help there: they stay off.
-    # D's logit is kept flat at the real images by an R1 penalty of gamma 0.01 (`r1.py`, every 16
-    # steps, ~3% of the time): accuracy 0.9 or more on every seed of twelve against eight
-    # (results/tiny_preset/, section "The R1 penalty"). It cannot be combined with minibatch std.
+    # D's logit is kept flat at the real images by an R1 penalty of gamma 0.02 (`r1.py`, every 16
+    # steps, ~3% of the time): accuracy 0.9 or more on all sixteen seeds measured, where gamma 0.01
+    # reached it on fifteen and no penalty on eight of twelve (results/tiny_preset/, section "The R1
+    # penalty"); gamma 0.005 and 0.1 were worse. It cannot be combined with minibatch std.
     # A sample grid every 4 epochs (and the last): each cost ~1.5 s (the averaged G's batch
     # statistics, then the drawing; the statistics' passes now stop at G's last batch norm, a third
     # less), and every 2 epochs they were a tenth of the demo's time. Grids change no result.
     "tiny": TrainConfig(preset="tiny", dim_z=32, width=96, d_width=8, batch_size=32, lr=5e-4, epochs=32,
                         n_per_class=200, sample_every=4, d_projection=True, ema=0.99, g_labels=True,
-                        d_mismatch=1.0, g_mode_seeking=0.1, g_kinematic="data", d_r1=0.01),
+                        d_mismatch=1.0, g_mode_seeking=0.1, g_kinematic="data", d_r1=0.02),
 }
 
 
