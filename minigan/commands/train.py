@@ -60,7 +60,8 @@ def add_training_options(parser):
                         "loss (not in the paper; 0: off, the paper; tiny: 0.1)")
     g.add_argument("--d-r1", type=float, metavar="GAMMA",
                    help="add the R1 penalty (GAMMA / 2 x the squared gradient of D's logit at the real "
-                        "images, Mescheder et al. 2018) to D's loss (not in the paper; 0: off, the paper; tiny: 0.02)")
+                        "images, Mescheder et al. 2018) to D's loss (not in the paper; 0: off, the paper; "
+                        "tiny: 0.02)")
     g.add_argument("--d-r1-every", type=int, metavar="K",
                    help="take the R1 penalty every K steps with K x GAMMA (lazy, as StyleGAN2; default 16)")
     g.add_argument("--g-kinematic", choices=["off", "own", "data"],
