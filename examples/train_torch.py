@@ -114,7 +114,7 @@ def r1_penalty(torch, D, x, y, gamma):
 
 
 def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcontext, penalty=None,
-               y_wrong=None, mismatch=0.0, seeking=None, r1_gamma=0.0):
+               y_wrong=None, mismatch=0.0, seeking=None, r1_gamma=0.0, noise=None):
     """One D update then one G update, as `minigan.train.loop.train_step`. Shapes: x (N, 3, 64, 64),
     y (N,) int64, z (N, dim_z). Returns the losses and mean D outputs as 0-d tensors (no device sync).
 
@@ -124,6 +124,7 @@ def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcont
     `y_wrong`: labels unlike y (N,), or None; D also learns to call x with them fake, weight `mismatch`.
     `seeking`: the mode-seeking term (`mode_seeking`), or None; G is then asked for paired labels.
     `r1_gamma` > 0: D's step also takes the R1 penalty's gradient with this gamma (`r1_penalty`).
+    `noise`: the draws of G's joint noise (N, 3, 64, 25) when the run has `g_noise` (`noise_draws`).
     """
     bce = torch.nn.functional.binary_cross_entropy
     ones = torch.ones(len(y), dtype=x.dtype, device=x.device)  # (N,)
@@ -142,7 +143,7 @@ def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcont
     y_fake = y
     if seeking is not None:  # each label twice, as minigan asks
         y_fake = torch.from_numpy(paired_labels(y.cpu().numpy())).to(y.device)
-    fake = G(z, y_fake)  # (N, 3, 64, 64); its graph is kept for the G step
+    fake = G(z, y_fake) if noise is None else G(z, y_fake, noise)  # (N, 3, 64, 64); kept for the G step
     p_fake = D(fake.detach(), y_fake)  # (N,)
     loss_fake = bce(p_fake, zeros)
     loss_fake.backward()
@@ -159,6 +160,16 @@ def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcont
     opt_g.step()
     return {"loss_d": (loss_d + loss_fake).detach(), "loss_g": loss_g.detach(),
             "d_real": p_real.detach().mean(), "d_fake": p_fake.detach().mean()}
+
+
+def noise_draws(torch, n, paired, generator, dtype):
+    """The draws of G's joint noise for n samples, (n, 3, 64, 25), as `GANTrainer.step` makes them:
+    with the mode-seeking term (`paired`) sample i + n // 2 has the draws of sample i."""
+    noise = torch.randn(n, 3, 64, 25, generator=generator, dtype=dtype)  # (n, 3, 64, 25)
+    if paired:
+        P = n // 2
+        noise[P:2 * P] = noise[:P]
+    return noise
 
 
 def update_average(torch, average, model, decay):
@@ -235,14 +246,18 @@ class TorchRun:
             self.D_step = torch.nn.parallel.DistributedDataParallel(self.D, device_ids=ids)
             self.d_no_sync = self.D_step.no_sync
 
-    def step(self, x, y, z, y_wrong=None):
-        """One step; `y_wrong` (labels unlike y) is needed when the run has `d_mismatch`."""
+    def step(self, x, y, z, y_wrong=None, noise=None):
+        """One step; `y_wrong` (labels unlike y) is needed when the run has `d_mismatch`, `noise` (the
+        joint noise's draws, `noise_draws`) when it has `g_noise`."""
         if bool(self.config.d_mismatch) != (y_wrong is not None):
             raise ValueError(f"TorchRun.step: d_mismatch is {self.config.d_mismatch}: pass y_wrong "
                              "exactly when it is on")
+        if bool(self.config.g_noise) != (noise is not None):
+            raise ValueError(f"TorchRun.step: g_noise is {self.config.g_noise}: pass noise exactly when "
+                             "it is on")
         stats = train_step(self.torch, self.G_step, self.D_step, self.opt_g, self.opt_d, x, y, z,
                            self.d_no_sync, self.penalty, y_wrong, self.config.d_mismatch, self.seeking,
-                           self.config.r1_gamma_at(self.iteration))  # lazy, as minigan's
+                           self.config.r1_gamma_at(self.iteration), noise)  # lazy R1, as minigan's
         if self.G_avg is not None:
             update_average(self.torch, self.G_avg, self.G, self.config.ema)
         return stats
@@ -347,7 +362,11 @@ def train(torch, run, dataset, rank=0, world=1, max_steps=None, out=None, log=pr
             if config.d_mismatch:  # another class for every sample, drawn after z as minigan does
                 shift = torch.randint(1, run.num_classes, (local,), generator=z_gen).to(run.device)
                 y_wrong = (y + shift) % run.num_classes  # (local,)
-            stats = run.step(x, y, z, y_wrong)
+            noise = None
+            if config.g_noise:  # the joint noise's draws, last, as minigan draws them
+                noise = noise_draws(torch, local, bool(config.g_mode_seeking), z_gen, images.dtype)
+                noise = noise.to(run.device)
+            stats = run.step(x, y, z, y_wrong, noise)
             run.iteration += 1
             run.epoch_batch += 1
             steps += 1

@@ -69,7 +69,9 @@ def _latent(generator, n, z, seed, func, truncation=None):
 def generate_images(generator, labels, z=None, seed=0, batch_size=DEFAULT_BATCH_SIZE, truncation=None):
     """Generated pseudo-images for `labels`, in eval mode, `batch_size` samples per forward pass.
 
-    Without `z`, the codes are `latent_codes(N, dim_z, seed, truncation)`.
+    Without `z`, the codes are `latent_codes(N, dim_z, seed, truncation)`. A generator with joint
+    noise (`minigan.models.joint_noise`) takes its draws from `np.random.default_rng((seed, 1))`, a
+    stream apart from the codes', one batch after the other: the same samples at any `batch_size`.
 
     Shapes:
         labels (N,) int, z (N, dim_z) or None -> images (N, 3, 64, 64) in (-1, 1) (a little beyond
@@ -79,12 +81,14 @@ def generate_images(generator, labels, z=None, seed=0, batch_size=DEFAULT_BATCH_
     if labels.ndim != 1:
         raise ValueError(f"generate_images: expected labels of shape (N,), got shape {labels.shape}")
     z = _latent(generator, len(labels), z, seed, "generate_images", truncation)
+    noise_rng = np.random.default_rng((seed, 1)) if getattr(generator, "joint_noise", None) else None
     with generator.modes_kept():
         generator.eval()
-        chunks = [
-            generator(z[i : i + batch_size], labels[i : i + batch_size])  # (B, 3, 64, 64)
-            for i in range(0, len(labels), batch_size)
-        ]
+        chunks = []
+        for i in range(0, len(labels), batch_size):
+            zb, yb = z[i : i + batch_size], labels[i : i + batch_size]  # (B, dim_z), (B,)
+            kw = {} if noise_rng is None else {"noise": generator.noise_draws(len(zb), noise_rng)}
+            chunks.append(generator(zb, yb, **kw))  # (B, 3, 64, 64)
     if not chunks:
         return np.zeros((0, 3, 64, 64), dtype=generator.dtype)
     return np.concatenate(chunks, axis=0)  # (N, 3, 64, 64)

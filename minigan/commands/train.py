@@ -68,6 +68,9 @@ def add_training_options(parser):
                    help="G's output re-made along the kinematic tree with bones that keep their length: "
                         "each sequence's own mean length or the training data's (not in the paper; "
                         "paper: off)")
+    g.add_argument("--g-noise", action=argparse.BooleanOptionalAction, default=None,
+                   help="add sensor-like noise to G's joints, one learned scale per joint and axis from "
+                        "zero (StyleGAN's noise inputs; not in the paper; paper: off)")
     g.add_argument("--g-channels", type=_channel_list, metavar="C0,C1,C2,C3",
                    help="the input channels of G's four blocks instead of width, width/2, width/4, "
                         "width/8 (not in the paper; e.g. 160,80,16,8: wide where the maps are small); "
@@ -106,7 +109,7 @@ def config_from_args(args, preset):
         sample_every=args.sample_every, d_projection=args.d_projection, ema=args.ema, g_labels=args.g_labels,
         d_mbstd=args.d_mbstd, bone_weight=args.bone_weight, d_mismatch=args.d_mismatch,
         g_mode_seeking=args.g_mode_seeking, g_kinematic=args.g_kinematic, keep_every=args.keep_every,
-        g_channels=args.g_channels, d_r1=args.d_r1, d_r1_every=args.d_r1_every,
+        g_channels=args.g_channels, d_r1=args.d_r1, d_r1_every=args.d_r1_every, g_noise=args.g_noise,
     )
 
 
@@ -151,7 +154,7 @@ def run_training(config, out, resume=False, progress=True, classifier=None, eval
 RESUME_CHANGES = ("epochs", "sample_every", "evaluate_every", "keep_every")
 OPTIONS = ("batch_size", "lr", "beta1", "seed", "width", "d_width", "dim_z", "generator", "upsample",
            "n_per_class", "d_projection", "ema", "g_labels", "d_mbstd", "bone_weight", "d_mismatch",
-           "g_mode_seeking", "g_kinematic", "g_channels", "d_r1", "d_r1_every", "epochs",
+           "g_mode_seeking", "g_kinematic", "g_channels", "d_r1", "d_r1_every", "g_noise", "epochs",
            "sample_every", "evaluate_every", "keep_every")
 
 

@@ -35,6 +35,7 @@ from ..nn import (
     check_input,
 )
 from .init import dcgan_init
+from .joint_noise import JointNoise
 from .kinematic import KinematicOutput
 
 IMAGE_CHANNELS = 3
@@ -108,7 +109,8 @@ class _ConditionalGenerator(Module):
         (or channels[0] -> ... -> channels[3] -> 3)
     """
 
-    def __init__(self, dim_z, num_classes, width, make_block, rng, dtype, kinematic=None, channels=None):
+    def __init__(self, dim_z, num_classes, width, make_block, rng, dtype, kinematic=None, channels=None,
+                 joint_noise=False):
         super().__init__()
         _check_sizes(type(self).__name__, dim_z, num_classes, width)
         rng = rng_or_default(rng)
@@ -128,6 +130,9 @@ class _ConditionalGenerator(Module):
         # Bones that keep their length over time, after the tanh (`kinematic.py`; an option, "own" or
         # "data"): no parameters, so the state dict is the paper's.
         self.kinematic = KinematicOutput(kinematic) if kinematic else None
+        # Sensor-like noise on the joints at a learned level, last (`joint_noise.py`; an option): its
+        # scales start at zero and draw nothing, so the other weights are the same with it or without.
+        self.joint_noise = JointNoise(dtype) if joint_noise else None
 
     @property
     def _custom_channels(self):
@@ -145,7 +150,16 @@ class _ConditionalGenerator(Module):
         config = {"dim_z": self.dim_z, "num_classes": self.num_classes, "width": self.width}
         if self._custom_channels:  # only then: a checkpoint of the paper's halving keeps its config
             config["channels"] = list(self.channels)
-        return {**config, "kinematic": self.kinematic.lengths} if self.kinematic is not None else config
+        if self.kinematic is not None:
+            config["kinematic"] = self.kinematic.lengths
+        if self.joint_noise is not None:
+            config["joint_noise"] = True
+        return config
+
+    def noise_draws(self, n, rng=None):
+        """The draws the joint noise of n samples needs, (n, 3, 64, 25), from `rng` (default: the
+        layer's, i.e. `minigan.manual_seed`'s generator); None without joint noise."""
+        return None if self.joint_noise is None else self.joint_noise.draws(n, IMAGE_SIZE, rng)
 
     def one_hot(self, labels):
         """(N,) class indices -> (N, num_classes) one-hot rows in the parameters' dtype."""
@@ -165,11 +179,17 @@ class _ConditionalGenerator(Module):
         h = self.project(h.reshape(N, -1, 1, 1))  # (N, 16 * width, 1, 1)
         return self.reshape(h), labels  # (N, width, 4, 4)
 
-    def forward(self, z, labels):
+    def forward(self, z, labels, noise=None):
+        """`noise`: the joint noise's draws (N, 3, 64, 25) (`noise_draws`); None: the layer draws them."""
+        if noise is not None and self.joint_noise is None:
+            raise ValueError(f"{type(self).__name__}: got noise draws, but this generator has no joint "
+                             f"noise (joint_noise=False)")
         h, labels = self._projected(z, labels)  # (N, width, 4, 4)
         out = self._run_blocks(h, labels)  # (N, 3, 64, 64)
         if self.kinematic is not None:
             out = self.kinematic(out, self.codec)  # (N, 3, 64, 64), no longer bounded by the tanh
+        if self.joint_noise is not None:
+            out = self.joint_noise(out, self.codec, noise)  # (N, 3, 64, 64)
         self._keep_cache(out.shape)
         return out
 
@@ -202,6 +222,8 @@ class _ConditionalGenerator(Module):
             raise ValueError(
                 f"{type(self).__name__}.backward: expected dout of shape {out_shape}, got {np.shape(dout)}"
             )
+        if self.joint_noise is not None:
+            dout = self.joint_noise.backward(dout)  # (N, 3, 64, 64), the same array
         if self.kinematic is not None:
             dout = self.kinematic.backward(dout)  # (N, 3, 64, 64)
         dh = self.blocks.backward(dout)  # (N, width, 4, 4)
@@ -227,11 +249,11 @@ class Generator(_ConditionalGenerator):
     """
 
     def __init__(self, dim_z=100, num_classes=60, width=512, upsample="bilinear", *, rng=None,
-                 dtype=np.float32, kinematic=None, channels=None):
+                 dtype=np.float32, kinematic=None, channels=None, joint_noise=False):
         if upsample not in ("bilinear", "nearest"):
             raise ValueError(f"Generator: upsample must be 'bilinear' or 'nearest', got {upsample!r}")
         block = functools.partial(upsample_block, mode=upsample)
-        super().__init__(dim_z, num_classes, width, block, rng, dtype, kinematic, channels)
+        super().__init__(dim_z, num_classes, width, block, rng, dtype, kinematic, channels, joint_noise)
         self.upsample = upsample
 
     @property
@@ -250,5 +272,6 @@ class ConvTransposeGenerator(_ConditionalGenerator):
     """
 
     def __init__(self, dim_z=100, num_classes=60, width=512, *, rng=None, dtype=np.float32, kinematic=None,
-                 channels=None):
-        super().__init__(dim_z, num_classes, width, deconv_block, rng, dtype, kinematic, channels)
+                 channels=None, joint_noise=False):
+        super().__init__(dim_z, num_classes, width, deconv_block, rng, dtype, kinematic, channels,
+                         joint_noise)

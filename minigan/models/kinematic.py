@@ -50,6 +50,15 @@ def _bones_on_path():
     return A
 
 
+def encoder_matrix(order, width):
+    """E (25, W) float64: joints -> image columns of one row (the traversal order's columns, then the
+    bilinear resize to `width`), so that a row of joint values v (25,) encodes as v @ E."""
+    order = resolve_order(order)
+    gather = np.zeros((NUM_JOINTS, order.size))  # (25, J'): joint -> its traversal columns
+    gather[order, np.arange(order.size)] = 1.0
+    return gather @ bilinear_matrix(order.size, width, np.float64).T  # (25, W)
+
+
 def kinematic_matrices(order, width, half_span, dtype=np.float32):
     """The layer's constant matrices for a joint order, an image width and the data's half span (3,) metres.
 
@@ -57,11 +66,9 @@ def kinematic_matrices(order, width, half_span, dtype=np.float32):
     (A @ E), half_span (3,).
     """
     order = resolve_order(order)
-    gather = np.zeros((NUM_JOINTS, order.size))  # (25, J'): joint -> its traversal columns
-    gather[order, np.arange(order.size)] = 1.0
-    encode = gather @ bilinear_matrix(order.size, width, np.float64).T  # (25, W)
     mats = {"a": tssi.column_decoder(order, width)[:, 0], "P": tssi.bone_matrix(order, width),
-            "AE": _bones_on_path() @ encode, "half_span": np.asarray(half_span, dtype=np.float64).reshape(3)}
+            "AE": _bones_on_path() @ encoder_matrix(order, width),
+            "half_span": np.asarray(half_span, dtype=np.float64).reshape(3)}
     return {k: v.astype(dtype) for k, v in mats.items()}
 
 

@@ -22,7 +22,7 @@ from minigan.data.codec import codec_from_info
 from .discriminator import Discriminator
 from .generator import ConvTransposeGenerator, block_channels
 from .kinematic import EPS as KINEMATIC_EPS
-from .kinematic import codec_matrices
+from .kinematic import codec_matrices, encoder_matrix
 from .labelled_generator import LabelledGenerator
 
 
@@ -36,16 +36,25 @@ def torch_kinematic(torch, x, a, P, AE, half_span, lengths=None):
     return (x @ a)[..., None] + (u / s) @ AE  # (N, 3, H, W)
 
 
+def joint_noise_matrices(codec, width, dtype):
+    """The constants of a generator's joint noise (`joint_noise.py`) for `torch_generator`:
+    {"E": (25, W) joints -> columns, "half_span": (3,) metres}."""
+    _, span = codec.scaler._range()
+    return {"E": encoder_matrix(codec.order, width).astype(dtype), "half_span": (span / 2.0).astype(dtype)}
+
+
 def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", deconv=False, labelled=False,
-                    kinematic=None, channels=None):
+                    kinematic=None, channels=None, joint_noise=None):
     """The twin of `Generator` (`deconv=True`: of `ConvTransposeGenerator`; `labelled=True`: of
     `LabelledGenerator`, whose block convolutions also read the one-hot label planes). `channels`: the
     four blocks' input channels when they are not the paper's halving of `width`. `kinematic`:
     the matrices of `kinematic.kinematic_matrices` for a generator with a kinematic output (they are
-    buffers outside the state dict, as minigan keeps them outside its own).
+    buffers outside the state dict, as minigan keeps them outside its own). `joint_noise`: the
+    matrices of `joint_noise_matrices` for a generator with joint noise; its parameter is
+    `joint_noise.scale`, and forward takes the draws as `noise` (drawn with `torch.randn` if None).
 
-    Shapes: forward(z (N, dim_z), labels (N,) int64) -> (N, 3, 64, 64) in [-1, 1] (a little beyond
-    with a kinematic output).
+    Shapes: forward(z (N, dim_z), labels (N,) int64, noise (N, 3, 64, 25) or None) -> (N, 3, 64, 64)
+    in [-1, 1] (a little beyond with a kinematic output or joint noise).
     """
     nn = torch.nn
 
@@ -72,13 +81,26 @@ def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", decon
                 self.register_buffer(f"kinematic_{name}",
                                      None if value is None else torch.from_numpy(np.array(value)),
                                      persistent=False)
+            if joint_noise is not None:  # after the blocks: the state dict's order is minigan's
+                self.joint_noise = nn.Module()
+                self.joint_noise.scale = nn.Parameter(torch.zeros(3, 25))
+                for name in ("E", "half_span"):
+                    self.register_buffer(f"noise_{name}", torch.from_numpy(np.array(joint_noise[name])),
+                                         persistent=False)
+            else:
+                self.joint_noise = None
 
-        def forward(self, z, labels):
+        def forward(self, z, labels, noise=None):
             h = self._images(z, labels)  # (N, 3, 64, 64)
-            if not self.kinematic:
+            if self.kinematic:
+                h = torch_kinematic(torch, h, self.kinematic_a, self.kinematic_P, self.kinematic_AE,
+                                    self.kinematic_half_span, self.kinematic_lengths)
+            if self.joint_noise is None:
                 return h
-            return torch_kinematic(torch, h, self.kinematic_a, self.kinematic_P, self.kinematic_AE,
-                                   self.kinematic_half_span, self.kinematic_lengths)
+            if noise is None:
+                noise = torch.randn(h.shape[0], 3, h.shape[2], 25, dtype=h.dtype, device=h.device)
+            coef = self.joint_noise.scale / self.noise_half_span[:, None]  # (3, 25)
+            return h + (noise * coef[None, :, None, :]) @ self.noise_E  # (N, 3, 64, 64)
 
         def _images(self, z, labels):
             y = nn.functional.one_hot(labels, num_classes).to(z.dtype)
@@ -170,9 +192,16 @@ def twins_of_config(torch, config, num_classes, data=None):
                              "information (data=checkpoint.data) for its scaler and joint order")
         codec = codec_from_info(data)
         kinematic = codec_matrices(codec, config.g_kinematic, codec.size, np.dtype(config.dtype))
+    noise = None
+    if config.g_noise:
+        if data is None:
+            raise ValueError("twins_of_config: a generator with joint noise needs the run's data "
+                             "information (data=checkpoint.data) for its scaler and joint order")
+        codec = codec_from_info(data)
+        noise = joint_noise_matrices(codec, codec.size, np.dtype(config.dtype))
     G = torch_generator(torch, config.dim_z, num_classes, config.width, upsample=config.upsample,
                         deconv=config.generator == "convtranspose", labelled=config.g_labels,
-                        kinematic=kinematic, channels=config.g_channels or None)
+                        kinematic=kinematic, channels=config.g_channels or None, joint_noise=noise)
     D = torch_discriminator(torch, num_classes, config.d_width, projection=config.d_projection,
                             minibatch_std=config.d_mbstd)
     dtype = getattr(torch, config.dtype)
@@ -190,11 +219,16 @@ def twin_of(torch, model):
             if model.codec is None:
                 raise ValueError("twin_of: the generator's kinematic output needs its codec: set G.codec")
             kinematic = codec_matrices(model.codec, model.kinematic.lengths, model.codec.size, model.dtype)
+        noise = None
+        if model.joint_noise is not None:
+            if model.codec is None:
+                raise ValueError("twin_of: the generator's joint noise needs its codec: set G.codec")
+            noise = joint_noise_matrices(model.codec, model.codec.size, model.dtype)
         twin = torch_generator(torch, model.dim_z, model.num_classes, model.width,
                                upsample=getattr(model, "upsample", "bilinear"),
                                deconv=isinstance(model, ConvTransposeGenerator),
                                labelled=isinstance(model, LabelledGenerator), kinematic=kinematic,
-                               channels=model.channels)
+                               channels=model.channels, joint_noise=noise)
     twin = twin.to(torch.float64 if model.dtype == np.float64 else torch.float32)
     twin.load_state_dict({k: torch.from_numpy(v) for k, v in model.state_dict().items()})
     return twin

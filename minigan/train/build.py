@@ -15,7 +15,8 @@ def build_generator(config, num_classes, rng=None):
     """The generator of `config` (upsample + conv, or the conv-transpose baseline), drawn from `rng`."""
     kinematic = None if config.g_kinematic == "off" else config.g_kinematic
     common = dict(dim_z=config.dim_z, num_classes=num_classes, width=config.width, rng=rng,
-                  dtype=np.dtype(config.dtype), kinematic=kinematic, channels=config.g_channels or None)
+                  dtype=np.dtype(config.dtype), kinematic=kinematic, channels=config.g_channels or None,
+                  joint_noise=config.g_noise)
     if config.g_labels:
         return LabelledGenerator(upsample=config.upsample, **common)
     if config.generator == "upsample":

@@ -54,6 +54,7 @@ class TrainConfig:
     d_r1_every: int = 16  # steps between R1 penalty passes (gamma scaled by it: StyleGAN2's lazy R1)
     g_kinematic: str = "off"  # G's output through bones that keep their length: "own" or "data" lengths
     # (`models/kinematic.py`); "off"
+    g_noise: bool = False  # sensor-like noise on G's joints at a learned level (`models/joint_noise.py`)
     g_channels: tuple = ()  # the input channels of G's four blocks, e.g. (160, 80, 16, 8); (): the halving
     keep_every: int = 0  # epochs between kept snapshot checkpoints (`snapshots.py`); 0: keep none
 

@@ -58,7 +58,7 @@ def reuse_large_buffers():
 
 
 def train_step(G, D, opt_g, opt_d, criterion, x, y, z, penalty=None, penalty_weight=0.0, y_wrong=None,
-               mismatch_weight=0.0, y_fake=None, seeking=None, seeking_weight=0.0, r1_gamma=0.0):
+               mismatch_weight=0.0, y_fake=None, seeking=None, seeking_weight=0.0, r1_gamma=0.0, noise=None):
     """One D update then one G update. Shapes: x (N, 3, 64, 64), y (N,) int, z (N, dim_z).
 
     `penalty` (images -> (value, dimages)), optional: added to G's loss with `penalty_weight`.
@@ -69,6 +69,7 @@ def train_step(G, D, opt_g, opt_d, criterion, x, y, z, penalty=None, penalty_wei
     `seeking` ((images, z) -> (value, dimages)), optional: added to G's loss with `seeking_weight`
     (the mode-seeking term, `mode_seeking.py`).
     `r1_gamma` > 0: D's step also takes the gradient of the R1 penalty with this gamma (`r1.py`).
+    `noise` (N, 3, 64, 25), optional: the draws of G's joint noise (`models/joint_noise.py`).
 
     Returns {"loss_d", "loss_g", "d_real", "d_fake"} as floats (d_*: mean D output before D's update).
     Raises FloatingPointError as soon as an output or a loss is NaN or infinite.
@@ -92,7 +93,8 @@ def train_step(G, D, opt_g, opt_d, criterion, x, y, z, penalty=None, penalty_wei
         D.backward(criterion.backward(mismatch_weight), input_grad=False)
     if y_fake is None:
         y_fake = y
-    fake = G(z, y_fake)  # (N, 3, 64, 64); G's cache is kept for its own backward below
+    # (N, 3, 64, 64); G's cache is kept for its own backward below
+    fake = G(z, y_fake) if noise is None else G(z, y_fake, noise=noise)
     _check_finite("G(z)", fake)
     p_fake = D(fake, y_fake)  # (N,)
     _check_finite("D(G(z))", p_fake)
@@ -166,9 +168,15 @@ class GANTrainer:
         y_fake, seeking = None, None
         if self.config.g_mode_seeking:  # each label twice, with two codes: draws nothing
             y_fake, seeking = paired_labels(y), ModeSeeking()
+        noise = None
+        if self.config.g_noise:  # drawn last, only with the option: runs without it keep their stream
+            noise = self.G.noise_draws(len(y), self.rng)  # (N, 3, 64, 25)
+            if seeking is not None:  # a pair shares its draws: the noise cannot set the pair apart
+                P = len(y) // 2
+                noise[P:2 * P] = noise[:P]
         stats = train_step(self.G, self.D, self.opt_g, self.opt_d, self.criterion, x, y, z, penalty,
                            self.config.bone_weight, y_wrong, self.config.d_mismatch, y_fake, seeking,
-                           self.config.g_mode_seeking, self.config.r1_gamma_at(self.iteration))
+                           self.config.g_mode_seeking, self.config.r1_gamma_at(self.iteration), noise)
         if self.G_avg is not None:
             update_average(self.G_avg, self.G, self.config.ema)
             self._avg_statistics_stale = True
