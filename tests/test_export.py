@@ -19,12 +19,13 @@ from minigan.train.torch_checkpoint import export_checkpoint, import_checkpoint
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 # Four configurations: the tiny preset's options (projection D, averaged G, bilinear upsampling),
 # every other option (the label in G's blocks, D's minibatch std, the bone penalty, the
-# mismatched labels for D, the mode-seeking term, the kinematic output), the
+# mismatched labels for D, the mode-seeking term, the kinematic output, the joint noise), the
 # paper's plain model with the conv-transpose generator of section 4.3, and the R1 penalty.
 CONFIGS = {
     "tiny": dict(name="tiny", dim_z=8, width=16, d_width=4, batch_size=6, seed=5),
     "options": dict(name="tiny", dim_z=8, width=16, d_width=4, batch_size=6, seed=4, g_labels=True, d_mbstd=3,
-                    bone_weight=0.2, d_mismatch=0.5, g_mode_seeking=0.3, g_kinematic="data", d_r1=0.0),
+                    bone_weight=0.2, d_mismatch=0.5, g_mode_seeking=0.3, g_kinematic="data", d_r1=0.0,
+                    g_noise=True),
     "convtranspose": dict(name="paper", dim_z=7, width=16, d_width=4, batch_size=6, seed=3,
                           generator="convtranspose", lr=1e-3),
     # The R1 penalty (the tiny preset's; not with the minibatch std) at every second step, so that the
@@ -124,8 +125,14 @@ def test_one_step_in_torch_equals_one_step_in_minigan_then_samples(torch, data, 
     y_wrong = None
     if t.config.d_mismatch:  # then the other labels, drawn after z
         y_wrong = torch.from_numpy((y + draw.integers(1, t.num_classes, size=6)) % t.num_classes)
+    noise = None
+    if t.config.g_noise:  # then the joint noise's draws, a mode-seeking pair's shared
+        noise = draw.standard_normal((6, 3, 64, 25))
+        if t.config.g_mode_seeking:
+            noise[3:] = noise[:3]
+        noise = torch.from_numpy(noise)
     t.step(x, y)
-    run.step(torch.from_numpy(x), torch.from_numpy(y), torch.from_numpy(z), y_wrong)
+    run.step(torch.from_numpy(x), torch.from_numpy(y), torch.from_numpy(z), y_wrong, noise)
 
     final = run.state()
     ours = flat(t.to_checkpoint(codec_info(data), measure=True))  # statistics measured, as torch's are
@@ -254,3 +261,18 @@ def test_the_r1_penalty_under_torchrun_is_refused(torch, data):
     state = export_checkpoint(torch, trained(data, "r1").to_checkpoint(codec_info(data)))
     with pytest.raises(ValueError, match="R1 penalty .* not supported under torchrun"):
         load_example().TorchRun(torch, state, distributed=True)
+
+
+def test_example_script_continues_a_run_with_joint_noise_and_minigan_takes_it_back(torch, data, tmp_path):
+    example = load_example()
+    t = trained(data, "options", dtype="float32")
+    assert t.config.g_noise and t.config.g_mode_seeking
+    data.save(tmp_path / "data.npz")
+    torch.save(export_checkpoint(torch, t.to_checkpoint(codec_info(data))), tmp_path / "run.pt")
+    assert example.main(["--init", str(tmp_path / "run.pt"), "--data", str(tmp_path / "data.npz"),
+                         "--steps", "2", "--out", str(tmp_path / "more.pt")]) == 0
+    more = torch.load(tmp_path / "more.pt", weights_only=True)
+    start = t.G.state_dict()["joint_noise.scale"]
+    assert not np.array_equal(more["G"]["joint_noise.scale"].numpy(), start)  # torch trained the scales
+    assert run_cli(["import", tmp_path / "more.pt", "--to", tmp_path / "back"]) == 0
+    assert load_checkpoint(tmp_path / "back").iteration == 4

@@ -36,6 +36,13 @@ def torch_kinematic(torch, x, a, P, AE, half_span, lengths=None):
     return (x @ a)[..., None] + (u / s) @ AE  # (N, 3, H, W)
 
 
+def torch_joint_noise(torch, x, noise, scale, E, half_span):
+    """`joint_noise.joint_noise_forward` in torch (autograd makes its backward). Shapes: x (N, 3, H, W),
+    noise (N, 3, H, 25), scale (3, 25), E (25, W), half_span (3,) -> (N, 3, H, W)."""
+    coef = scale / half_span[:, None]  # (3, 25)
+    return x + (noise * coef[None, :, None, :]) @ E  # (N, 3, H, W)
+
+
 def joint_noise_matrices(codec, width, dtype):
     """The constants of a generator's joint noise (`joint_noise.py`) for `torch_generator`:
     {"E": (25, W) joints -> columns, "half_span": (3,) metres}."""
@@ -99,8 +106,8 @@ def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", decon
                 return h
             if noise is None:
                 noise = torch.randn(h.shape[0], 3, h.shape[2], 25, dtype=h.dtype, device=h.device)
-            coef = self.joint_noise.scale / self.noise_half_span[:, None]  # (3, 25)
-            return h + (noise * coef[None, :, None, :]) @ self.noise_E  # (N, 3, 64, 64)
+            return torch_joint_noise(torch, h, noise, self.joint_noise.scale, self.noise_E,
+                                     self.noise_half_span)
 
         def _images(self, z, labels):
             y = nn.functional.one_hot(labels, num_classes).to(z.dtype)
