@@ -176,3 +176,29 @@ def test_g_channels_train_sample_and_resume(capsys, tmp_path):
         main(["train", "--g-channels", "8,4", "--out", str(tmp_path / "x")])
     assert exc.value.code == 2
     assert "expected four positive integers such as 160,80,16,8, got '8,4'" in capsys.readouterr().err
+
+
+def test_g_noise_trains_samples_and_a_resume_keeps_it(capsys, tmp_path):
+    from minigan.train import load_checkpoint
+    from minigan.train.build import load_generator
+
+    run = tmp_path / "run"
+    assert main(["train", *SMALL, "--g-noise", "--out", str(run)]) == 0
+    ck = load_checkpoint(run)
+    assert ck.config["g_noise"] is True and "joint_noise.scale" in ck.generator
+    assert np.abs(ck.generator["joint_noise.scale"]).max() > 0  # trained from zero
+    assert load_generator(run).joint_noise is not None  # rebuilt from the checkpoint's config
+    out = tmp_path / "s"
+    assert main(["sample", "--checkpoint", str(run), "--action", "23", "--n", "2", "--no-gif",
+                 "--out", str(out)]) == 0
+    assert np.all(np.isfinite(np.load(out / "A023_sequences.npy")))
+    capsys.readouterr()
+    _one_line_error(capsys, ["train", "--resume", str(run), "--no-g-noise"],
+                    "--g-noise False (the run's: True)")
+    assert "joint_noise.scale" not in load_checkpoint(_plain(tmp_path)).generator
+
+
+def _plain(tmp_path):
+    run = tmp_path / "plain"
+    assert main(["train", *SMALL, "--out", str(run)]) == 0
+    return run

@@ -62,8 +62,8 @@ def table(settings, runs):
     return "\n".join(lines)
 
 
-GROUPS = ("final", "r1", "width", "channels", "avx2", "kinematic", "round2", "outnoise", "before", "mismatch",
-          "combinations", "seeking", "balance", "settings", "levers", "screening")
+GROUPS = ("final", "r1", "jointnoise", "width", "channels", "avx2", "kinematic", "round2", "outnoise",
+          "before", "mismatch", "combinations", "seeking", "balance", "settings", "levers", "screening")
 
 
 def tables():
