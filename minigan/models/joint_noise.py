@@ -50,11 +50,12 @@ def joint_noise_naive(x, noise, scale, scaler, order):
     unit. Shapes: (N, 3, H, W), noise (N, 3, H, 25), scale (3, 25) -> (N, 3, H, W) float64."""
     N, _, H, W = x.shape
     order = resolve_order(order)
+    scale = np.asarray(scale, np.float64)  # (3, 25) metres
     disp = np.zeros((N, H, NUM_JOINTS, 3))  # (N, H, 25, 3) metres
     for n in range(N):
         for h in range(H):
             for j in range(NUM_JOINTS):
-                disp[n, h, j] = np.asarray(scale, np.float64)[:, j] * noise[n, :, h, j]
+                disp[n, h, j] = scale[:, j] * noise[n, :, h, j]  # (3,) this joint's error in this frame
     cols = tssi.resize_bilinear(disp[:, :, order], (H, W))  # (N, H, W, 3) metres
     _, span = scaler._range()
     return np.asarray(x, np.float64) + (cols / (span / 2.0)).transpose(0, 3, 1, 2)  # (N, 3, H, W)
