@@ -159,8 +159,8 @@ PRESETS = {
     # D's logit is kept flat at the real images by an R1 penalty of gamma 0.02 (`r1.py`, every 16
     # steps, ~3% of the time): accuracy 0.9 or more on all sixteen seeds measured (and on seeds 16-19
     # run afterwards), where gamma 0.01 reached it on fifteen and no penalty on eight of twelve
-    # (results/tiny_preset/, section "The R1 penalty"); gamma 0.005 and 0.1 were worse, 0.04 dropped a
-    # seed below 0.9. It cannot be combined with minibatch std.
+    # (results/tiny_preset/, section "The R1 penalty"); gamma 0.005 and 0.1 were worse, 0.04 and 0.03
+    # each dropped a seed below 0.9. It cannot be combined with minibatch std.
     # Noise on G's joints (`g_noise`, `models/joint_noise.py`) gives the joints the data's speed on
     # eight seeds of eight but drops two of them below 0.9 accuracy (section "Noise on G's joints"): off.
     # A sample grid every 4 epochs (and the last): each cost ~1.5 s (the averaged G's batch
