@@ -40,7 +40,7 @@ from minigan.train.average import STANDING_BATCH_SIZE, STANDING_BATCHES
 from minigan.train.bone_penalty import EPS as BONE_EPS
 from minigan.train.bone_penalty import BonePenalty
 from minigan.train.mode_seeking import EPS as SEEKING_EPS
-from minigan.train.mode_seeking import paired_labels
+from minigan.train.mode_seeking import paired_labels, share_pairs
 from minigan.train.presets import TrainConfig
 from minigan.train.torch_checkpoint import FORMAT, check_torch_state, export_checkpoint
 
@@ -143,7 +143,7 @@ def train_step(torch, G, D, opt_g, opt_d, x, y, z, d_no_sync=contextlib.nullcont
     y_fake = y
     if seeking is not None:  # each label twice, as minigan asks
         y_fake = torch.from_numpy(paired_labels(y.cpu().numpy())).to(y.device)
-    fake = G(z, y_fake) if noise is None else G(z, y_fake, noise)  # (N, 3, 64, 64); kept for the G step
+    fake = G(z, y_fake, noise)  # (N, 3, 64, 64); its graph is kept for the G step
     p_fake = D(fake.detach(), y_fake)  # (N,)
     loss_fake = bce(p_fake, zeros)
     loss_fake.backward()
@@ -166,10 +166,7 @@ def noise_draws(torch, n, paired, generator, dtype):
     """The draws of G's joint noise for n samples, (n, 3, 64, 25), as `GANTrainer.step` makes them:
     with the mode-seeking term (`paired`) sample i + n // 2 has the draws of sample i."""
     noise = torch.randn(n, 3, 64, 25, generator=generator, dtype=dtype)  # (n, 3, 64, 25)
-    if paired:
-        P = n // 2
-        noise[P:2 * P] = noise[:P]
-    return noise
+    return share_pairs(noise) if paired else noise
 
 
 def update_average(torch, average, model, decay):

@@ -36,3 +36,15 @@ def _default_seed():
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+@pytest.fixture
+def codec():
+    """A small made-up codec (a scaler of unequal axes, bone lengths of 2-40 cm) for the generator's
+    output layers (`test_kinematic.py`, `test_joint_noise.py`)."""
+    from minigan.data import tssi
+    from minigan.data.codec import Codec
+
+    scaler = tssi.Scaler(data_min=[-0.9, -1.1, -0.5], data_max=[0.8, 0.9, 0.7])
+    lengths = np.random.default_rng(7).uniform(0.02, 0.4, 24)  # metres
+    return Codec(actions=[1, 2], class_names=["a", "b"], scaler=scaler, bone_lengths=lengths)

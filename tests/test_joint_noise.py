@@ -3,7 +3,6 @@ models, runs, samples and torch route that carry it."""
 import numpy as np
 import pytest
 
-from minigan.data import tssi
 from minigan.data.codec import Codec
 from minigan.data.prepare import prepare_synthetic
 from minigan.metrics.motion import joint_speed_stats
@@ -19,13 +18,6 @@ from minigan.models.torch_twin import torch_joint_noise, twin_of, twins_of_confi
 from minigan.sampling import generate_images
 from minigan.train import GANTrainer, get_preset, load_generator, train
 from minigan.train.mode_seeking import ModeSeeking, paired_labels
-
-
-@pytest.fixture
-def codec():
-    scaler = tssi.Scaler(data_min=[-0.9, -1.1, -0.5], data_max=[0.8, 0.9, 0.7])
-    lengths = np.random.default_rng(7).uniform(0.02, 0.4, 24)  # metres
-    return Codec(actions=[1, 2], class_names=["a", "b"], scaler=scaler, bone_lengths=lengths)
 
 
 def _parts(codec, width, rng, shape):

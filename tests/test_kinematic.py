@@ -19,13 +19,6 @@ from minigan.nn import numerical_gradient
 from minigan.train.presets import get_preset
 
 
-@pytest.fixture
-def codec():
-    scaler = tssi.Scaler(data_min=[-0.9, -1.1, -0.5], data_max=[0.8, 0.9, 0.7])
-    lengths = np.random.default_rng(7).uniform(0.02, 0.4, 24)  # metres
-    return Codec(actions=[1, 2], class_names=["a", "b"], scaler=scaler, bone_lengths=lengths)
-
-
 def _lengths(codec, kind):
     return None if kind == "own" else codec.bone_lengths
 

@@ -61,6 +61,13 @@ def joint_noise_naive(x, noise, scale, scaler, order):
     return np.asarray(x, np.float64) + (cols / (span / 2.0)).transpose(0, 3, 1, 2)  # (N, 3, H, W)
 
 
+def joint_noise_matrices(codec, width, dtype):
+    """The layer's constants for a codec (the data's scaler and joint order) and an image width:
+    {"E": (25, W) joints -> columns, "half_span": (3,) metres of an image unit}."""
+    _, span = codec.scaler._range()
+    return {"E": encoder_matrix(codec.order, width).astype(dtype), "half_span": (span / 2.0).astype(dtype)}
+
+
 class JointNoise(Module):
     """The layer above as a module with one parameter, `scale` (3, 25) metres, zero at the start.
 
@@ -76,14 +83,13 @@ class JointNoise(Module):
         super().__init__()
         self.scale = Parameter(np.zeros((3, NUM_JOINTS), dtype=dtype))
         self.rng = rng
-        object.__setattr__(self, "_built", (None, None))  # (key, (E, half_span)): not part of the state
+        object.__setattr__(self, "_built", (None, None))  # (key, matrices): not part of the state
 
     def _matrices(self, codec, width, dtype):
         _, span = codec.scaler._range()
         key = (str(codec.order), tuple(span.tolist()), int(width), np.dtype(dtype).str)
         if self._built[0] != key:
-            E = encoder_matrix(codec.order, width).astype(dtype)  # (25, W)
-            object.__setattr__(self, "_built", (key, (E, (span / 2.0).astype(dtype))))
+            object.__setattr__(self, "_built", (key, joint_noise_matrices(codec, width, dtype)))
         return self._built[1]
 
     def draws(self, n, height, rng=None):
@@ -105,16 +111,16 @@ class JointNoise(Module):
             raise ValueError(f"JointNoise: expected noise of shape {(N, 3, H, NUM_JOINTS)} for images of "
                              f"shape {x.shape}, got {np.shape(noise)}")
         noise = noise.astype(x.dtype, copy=False)
-        E, half_span = self._matrices(codec, W, x.dtype)
-        self._keep_cache((noise, E, half_span, x.shape))
-        return joint_noise_forward(x, noise, self.scale.data, E, half_span)  # (N, 3, H, W)
+        mats = self._matrices(codec, W, x.dtype)
+        self._keep_cache((noise, mats, x.shape))
+        return joint_noise_forward(x, noise, self.scale.data, mats["E"], mats["half_span"])  # (N, 3, H, W)
 
     def backward(self, dout):
-        noise, E, half_span, shape = self._take_cache()
+        noise, mats, shape = self._take_cache()
         if dout.shape != shape:
             raise ValueError(f"JointNoise.backward: expected dout of shape {shape}, got {dout.shape}")
         if self.parameter_grads:
-            self.scale.grad += joint_noise_backward(dout, noise, E, half_span)  # (3, 25)
+            self.scale.grad += joint_noise_backward(dout, noise, mats["E"], mats["half_span"])  # (3, 25)
         return dout
 
     def extra_repr(self):

@@ -21,8 +21,9 @@ from minigan.data.codec import codec_from_info
 
 from .discriminator import Discriminator
 from .generator import ConvTransposeGenerator, block_channels
+from .joint_noise import joint_noise_matrices
 from .kinematic import EPS as KINEMATIC_EPS
-from .kinematic import codec_matrices, encoder_matrix
+from .kinematic import codec_matrices
 from .labelled_generator import LabelledGenerator
 
 
@@ -43,13 +44,6 @@ def torch_joint_noise(torch, x, noise, scale, E, half_span):
     return x + (noise * coef[None, :, None, :]) @ E  # (N, 3, H, W)
 
 
-def joint_noise_matrices(codec, width, dtype):
-    """The constants of a generator's joint noise (`joint_noise.py`) for `torch_generator`:
-    {"E": (25, W) joints -> columns, "half_span": (3,) metres}."""
-    _, span = codec.scaler._range()
-    return {"E": encoder_matrix(codec.order, width).astype(dtype), "half_span": (span / 2.0).astype(dtype)}
-
-
 def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", deconv=False, labelled=False,
                     kinematic=None, channels=None, joint_noise=None):
     """The twin of `Generator` (`deconv=True`: of `ConvTransposeGenerator`; `labelled=True`: of
@@ -57,7 +51,7 @@ def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", decon
     four blocks' input channels when they are not the paper's halving of `width`. `kinematic`:
     the matrices of `kinematic.kinematic_matrices` for a generator with a kinematic output (they are
     buffers outside the state dict, as minigan keeps them outside its own). `joint_noise`: the
-    matrices of `joint_noise_matrices` for a generator with joint noise; its parameter is
+    matrices of `joint_noise.joint_noise_matrices` for a generator with joint noise; its parameter is
     `joint_noise.scale`, and forward takes the draws as `noise` (drawn with `torch.randn` if None).
 
     Shapes: forward(z (N, dim_z), labels (N,) int64, noise (N, 3, 64, 25) or None) -> (N, 3, 64, 64)
@@ -192,20 +186,19 @@ def twins_of_config(torch, config, num_classes, data=None):
     Their weights are torch's defaults, not DC-GAN's: load a state dict (or use `twin_of` on the
     models `minigan.train.build_models` draws) to start from what minigan trains.
     """
-    kinematic = None
-    if config.g_kinematic != "off":
+    kinematic = noise = None
+    needs = [what for what, on in (("a kinematic output", config.g_kinematic != "off"),
+                                   ("joint noise", config.g_noise)) if on]
+    if needs:  # both are built from the run's codec
         if data is None:
-            raise ValueError("twins_of_config: a generator with a kinematic output needs the run's data "
-                             "information (data=checkpoint.data) for its scaler and joint order")
+            raise ValueError(f"twins_of_config: a generator with {' and '.join(needs)} needs the run's "
+                             "data information (data=checkpoint.data) for its scaler and joint order")
         codec = codec_from_info(data)
-        kinematic = codec_matrices(codec, config.g_kinematic, codec.size, np.dtype(config.dtype))
-    noise = None
-    if config.g_noise:
-        if data is None:
-            raise ValueError("twins_of_config: a generator with joint noise needs the run's data "
-                             "information (data=checkpoint.data) for its scaler and joint order")
-        codec = codec_from_info(data)
-        noise = joint_noise_matrices(codec, codec.size, np.dtype(config.dtype))
+        dtype = np.dtype(config.dtype)
+        if config.g_kinematic != "off":
+            kinematic = codec_matrices(codec, config.g_kinematic, codec.size, dtype)
+        if config.g_noise:
+            noise = joint_noise_matrices(codec, codec.size, dtype)
     G = torch_generator(torch, config.dim_z, num_classes, config.width, upsample=config.upsample,
                         deconv=config.generator == "convtranspose", labelled=config.g_labels,
                         kinematic=kinematic, channels=config.g_channels or None, joint_noise=noise)

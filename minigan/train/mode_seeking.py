@@ -27,6 +27,15 @@ def paired_labels(y):
     return np.concatenate([y[:P], y[:P], y[2 * P:]])  # (N,)
 
 
+def share_pairs(draws):
+    """In place: sample i + P gets sample i's draws (P = N // 2), as its label is sample i's
+    (`paired_labels`). For G's joint noise, so that a pair's images differ by their codes alone and
+    this term cannot reward noise. Works on numpy arrays and torch tensors alike; returns `draws`."""
+    P = len(draws) // 2
+    draws[P:2 * P] = draws[:P]
+    return draws
+
+
 def mode_seeking_forward(images, z):
     """The term and its cache. Shapes: images (N, C, H, W), z (N, dim_z), N >= 2; pairs (i, i + N//2)."""
     P = len(images) // 2

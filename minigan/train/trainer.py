@@ -27,7 +27,7 @@ from minigan.train import checkpoint as ckpt_io
 from minigan.train.average import standing_statistics, update_average
 from minigan.train.bone_penalty import BonePenalty
 from minigan.train.build import build_models
-from minigan.train.mode_seeking import ModeSeeking, paired_labels
+from minigan.train.mode_seeking import ModeSeeking, paired_labels, share_pairs
 from minigan.train.presets import TrainConfig
 from minigan.train.r1 import r1_gradient
 
@@ -93,8 +93,7 @@ def train_step(G, D, opt_g, opt_d, criterion, x, y, z, penalty=None, penalty_wei
         D.backward(criterion.backward(mismatch_weight), input_grad=False)
     if y_fake is None:
         y_fake = y
-    # (N, 3, 64, 64); G's cache is kept for its own backward below
-    fake = G(z, y_fake) if noise is None else G(z, y_fake, noise=noise)
+    fake = G(z, y_fake, noise=noise)  # (N, 3, 64, 64); G's cache is kept for its own backward below
     _check_finite("G(z)", fake)
     p_fake = D(fake, y_fake)  # (N,)
     _check_finite("D(G(z))", p_fake)
@@ -172,8 +171,7 @@ class GANTrainer:
         if self.config.g_noise:  # drawn last, only with the option: runs without it keep their stream
             noise = self.G.noise_draws(len(y), self.rng)  # (N, 3, 64, 25)
             if seeking is not None:  # a pair shares its draws: the noise cannot set the pair apart
-                P = len(y) // 2
-                noise[P:2 * P] = noise[:P]
+                share_pairs(noise)
         stats = train_step(self.G, self.D, self.opt_g, self.opt_d, self.criterion, x, y, z, penalty,
                            self.config.bone_weight, y_wrong, self.config.d_mismatch, y_fake, seeking,
                            self.config.g_mode_seeking, self.config.r1_gamma_at(self.iteration), noise)
