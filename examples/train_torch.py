@@ -360,7 +360,9 @@ def train(torch, run, dataset, rank=0, world=1, max_steps=None, out=None, log=pr
                 shift = torch.randint(1, run.num_classes, (local,), generator=z_gen).to(run.device)
                 y_wrong = (y + shift) % run.num_classes  # (local,)
             noise = None
-            if config.g_noise:  # the joint noise's draws, last, as minigan draws them
+            if config.g_noise and run.iteration < config.g_noise_from:  # held off: zeros, nothing drawn
+                noise = torch.zeros(local, 3, 64, 25, dtype=images.dtype, device=run.device)
+            elif config.g_noise:  # the joint noise's draws, last, as minigan draws them
                 noise = noise_draws(torch, local, bool(config.g_mode_seeking), z_gen, images.dtype)
                 noise = noise.to(run.device)
             stats = run.step(x, y, z, y_wrong, noise)

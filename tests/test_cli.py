@@ -195,6 +195,10 @@ def test_g_noise_trains_samples_and_a_resume_keeps_it(capsys, tmp_path):
     capsys.readouterr()
     _one_line_error(capsys, ["train", "--resume", str(run), "--no-g-noise"],
                     "--g-noise False (the run's: True)")
+    _one_line_error(capsys, ["train", "--resume", str(run), "--g-noise-from", "3"],
+                    "--g-noise-from 3 (the run's: 0)")
+    _one_line_error(capsys, ["train", *SMALL, "--g-noise-from", "3", "--out", str(tmp_path / "bad")],
+                    "holds off a joint noise this run does not have")
     assert "joint_noise.scale" not in load_checkpoint(_plain(tmp_path)).generator
 
 

@@ -46,9 +46,9 @@ def data():
     return prepare_synthetic(n_per_class=5, actions=(9, 27, 43), progress=False)
 
 
-def trained(data, name, dtype="float64", steps=2):
+def trained(data, name, dtype="float64", steps=2, **changes):
     """A trainer after `steps` minigan steps: non-zero Adam moments and running statistics."""
-    t = GANTrainer(get_preset(**CONFIGS[name], dtype=dtype), data.num_classes)
+    t = GANTrainer(get_preset(**{**CONFIGS[name], **changes}, dtype=dtype), data.num_classes)
     t.G.codec = Codec.of(data)  # as `train` sets it: the bone penalty decodes with it
     for i in range(steps):
         t.step(data.images[6 * i:6 * i + 6].astype(dtype), data.labels[6 * i:6 * i + 6])
@@ -276,3 +276,18 @@ def test_example_script_continues_a_run_with_joint_noise_and_minigan_takes_it_ba
     assert not np.array_equal(more["G"]["joint_noise.scale"].numpy(), start)  # torch trained the scales
     assert run_cli(["import", tmp_path / "more.pt", "--to", tmp_path / "back"]) == 0
     assert load_checkpoint(tmp_path / "back").iteration == 4
+
+
+def test_example_script_holds_the_joint_noise_off_until_the_runs_step(torch, data, tmp_path):
+    example = load_example()
+    t = trained(data, "options", dtype="float32", g_noise_from=3)  # two steps held off in minigan
+    assert not t.G.joint_noise.scale.data.any()
+    data.save(tmp_path / "data.npz")
+    torch.save(export_checkpoint(torch, t.to_checkpoint(codec_info(data))), tmp_path / "run.pt")
+    scales = []
+    for steps in (1, 2):  # step 2 is held off as minigan's were, step 3 draws the noise
+        out = tmp_path / f"more{steps}.pt"
+        assert example.main(["--init", str(tmp_path / "run.pt"), "--data", str(tmp_path / "data.npz"),
+                             "--steps", str(steps), "--out", str(out)]) == 0
+        scales.append(torch.load(out, weights_only=True)["G"]["joint_noise.scale"].numpy())
+    assert not scales[0].any() and np.abs(scales[1]).max() > 0

@@ -215,6 +215,41 @@ def test_a_resumed_run_equals_an_uninterrupted_one(data, tmp_path):
     np.testing.assert_array_equal(G.joint_noise.scale.data, full.trainer.G_avg.joint_noise.scale.data)
 
 
+def test_held_off_it_is_the_run_without_it_until_its_step_and_resumes_across_it(data, tmp_path):
+    steps_per_epoch = int(data.is_train.sum()) // 4
+    held = _config(epochs=1, g_noise_from=steps_per_epoch)
+    plain = train(_config(epochs=1, g_noise=False), data, tmp_path / "plain", progress=False).trainer
+    before = train(held, data, tmp_path / "held", progress=False).trainer
+    # Until its step: the run without the option, bit for bit (G, D, the averaged G, the stream).
+    assert before.iteration == steps_per_epoch and not before.G.joint_noise.scale.data.any()
+    for name, model in (("G", "G"), ("D", "D"), ("G_avg", "G_avg")):
+        a, b = getattr(plain, model).state_dict(), getattr(before, model).state_dict()
+        assert set(b) - set(a) <= {"joint_noise.scale"}, name
+        for k in a:
+            np.testing.assert_array_equal(a[k], b[k], err_msg=f"{name}.{k}")
+    assert plain.rng.bit_generator.state == before.rng.bit_generator.state
+    # From it on the noise is drawn and learned; a run resumed at the step equals one run through it.
+    full = train(_config(epochs=2, g_noise_from=steps_per_epoch), data, tmp_path / "full", progress=False)
+    resumed = train(_config(epochs=2, g_noise_from=steps_per_epoch), data, tmp_path / "held", resume=True,
+                    progress=False)
+    a, b = full.trainer.G.state_dict(), resumed.trainer.G.state_dict()
+    assert np.abs(a["joint_noise.scale"]).max() > 0
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    assert full.trainer.rng.bit_generator.state == resumed.trainer.rng.bit_generator.state
+    assert full.trainer.rng.bit_generator.state != plain.rng.bit_generator.state
+
+
+@pytest.mark.parametrize("changes, message", [
+    (dict(g_noise_from=-1), "g_noise_from must be a step number"),
+    (dict(g_noise_from=2.5), "g_noise_from must be a step number"),
+    (dict(g_noise=False, g_noise_from=10), "holds off a joint noise this run does not have"),
+])
+def test_a_hold_off_without_noise_or_a_step_is_refused(changes, message):
+    with pytest.raises(ValueError, match=message):
+        _config(**changes)
+
+
 def test_samples_do_not_depend_on_the_batch_size_and_follow_the_seed(codec):
     G = LabelledGenerator(dim_z=6, num_classes=2, width=16, rng=np.random.default_rng(3), joint_noise=True,
                           dtype=np.float64)

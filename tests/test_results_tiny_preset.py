@@ -117,3 +117,34 @@ def test_truncation_without_a_bound_is_evaluate_and_a_bound_is_evaluate_truncate
     assert truncated["fid"] == truncated_05["fid"]["average"] != plain["fid"]["average"]
     assert truncated["multimodality"] == truncated_05["multimodality"]
     assert truncated["multimodality"] < untruncated["multimodality"]  # codes near the centre: less variety
+
+
+def test_speeds_by_class_average_to_what_evaluate_and_noise_free_measure(shipped, monkeypatch):
+    """speed_by_class.py's generated samples are evaluate's (their classes average to its mean joint
+    speed), and its recorded real rows average, weighted by their sequences, to noise_free.json's."""
+    from minigan.classifier import Classifier, shipped_classifier_path
+    from minigan.evaluate import evaluate_generator
+    from minigan.train import load_generator
+
+    monkeypatch.syspath_prepend(str(HERE))  # speed_by_class.py imports summarize.py from beside it
+    spec = importlib.util.spec_from_file_location("speed_by_class", HERE / "speed_by_class.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    run, data = shipped
+    table = module.generated_table(run, data, n_per_class=20)
+    assert table["samples"] == [20] * data.num_classes
+    result = evaluate_generator(load_generator(run), data, Classifier.load(shipped_classifier_path()),
+                                n_per_class=20)
+    assert abs(np.mean(table["class"]) - result["generated"]["motion"]["mean_mps"]) < 1e-6
+    for group, values in table["group"].items():  # the groups' joints are all 25, each once
+        assert len(values) == data.num_classes, group
+    assert sorted(sum(module.GROUPS.values(), [])) == list(range(25))
+
+    recorded = json.loads((HERE / "speed_by_class.json").read_text())
+    clean = json.loads((HERE / "noise_free.json").read_text())
+    for name, key in (("real", "with noise"), ("real, noise removed", "noise removed")):
+        counts, speeds = np.array(recorded[name]["samples"]), np.array(recorded[name]["class"])
+        assert abs(counts @ speeds / counts.sum() - clean[key]["mean_mps"]) < 1e-6, name
+    assert len(recorded["runs"]) >= 3 and recorded["classes"] == list(data.class_names)
+    text = _script().speed_tables(recorded)
+    assert text.count("\n") == data.num_classes + 3 + 2 + len(module.GROUPS)

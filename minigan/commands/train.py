@@ -71,6 +71,9 @@ def add_training_options(parser):
     g.add_argument("--g-noise", action=argparse.BooleanOptionalAction, default=None,
                    help="add sensor-like noise to G's joints, one learned scale per joint and axis from "
                         "zero (StyleGAN's noise inputs; not in the paper; paper: off)")
+    g.add_argument("--g-noise-from", type=int, metavar="STEP",
+                   help="with --g-noise: G's joint noise drawn from step STEP on, held at zero before it "
+                        "(0, the default: from the start)")
     g.add_argument("--g-channels", type=_channel_list, metavar="C0,C1,C2,C3",
                    help="the input channels of G's four blocks instead of width, width/2, width/4, "
                         "width/8 (not in the paper; e.g. 160,80,16,8: wide where the maps are small); "
@@ -110,6 +113,7 @@ def config_from_args(args, preset):
         d_mbstd=args.d_mbstd, bone_weight=args.bone_weight, d_mismatch=args.d_mismatch,
         g_mode_seeking=args.g_mode_seeking, g_kinematic=args.g_kinematic, keep_every=args.keep_every,
         g_channels=args.g_channels, d_r1=args.d_r1, d_r1_every=args.d_r1_every, g_noise=args.g_noise,
+        g_noise_from=args.g_noise_from,
     )
 
 
@@ -154,8 +158,8 @@ def run_training(config, out, resume=False, progress=True, classifier=None, eval
 RESUME_CHANGES = ("epochs", "sample_every", "evaluate_every", "keep_every")
 OPTIONS = ("batch_size", "lr", "beta1", "seed", "width", "d_width", "dim_z", "generator", "upsample",
            "n_per_class", "d_projection", "ema", "g_labels", "d_mbstd", "bone_weight", "d_mismatch",
-           "g_mode_seeking", "g_kinematic", "g_channels", "d_r1", "d_r1_every", "g_noise", "epochs",
-           "sample_every", "evaluate_every", "keep_every")
+           "g_mode_seeking", "g_kinematic", "g_channels", "d_r1", "d_r1_every", "g_noise", "g_noise_from",
+           "epochs", "sample_every", "evaluate_every", "keep_every")
 
 
 def checkpoint_bytes(config, num_classes):

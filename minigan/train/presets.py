@@ -55,6 +55,7 @@ class TrainConfig:
     g_kinematic: str = "off"  # G's output through bones that keep their length: "own" or "data" lengths
     # (`models/kinematic.py`); "off"
     g_noise: bool = False  # sensor-like noise on G's joints at a learned level (`models/joint_noise.py`)
+    g_noise_from: int = 0  # the step from which G's joint noise is drawn (zero draws before it); 0: all
     g_channels: tuple = ()  # the input channels of G's four blocks, e.g. (160, 80, 16, 8); (): the halving
     keep_every: int = 0  # epochs between kept snapshot checkpoints (`snapshots.py`); 0: keep none
 
@@ -105,6 +106,12 @@ class TrainConfig:
             raise ValueError("TrainConfig: d_r1 and d_mbstd cannot be combined (the R1 gradient's "
                              "finite difference is not accurate through the minibatch-std channel; "
                              "with the tiny preset, give --d-r1 0 for --d-mbstd)")
+        if not (isinstance(self.g_noise_from, int) and self.g_noise_from >= 0):
+            raise ValueError(f"TrainConfig: g_noise_from must be a step number, 0 or more, "
+                             f"got {self.g_noise_from!r}")
+        if self.g_noise_from and not self.g_noise:
+            raise ValueError(f"TrainConfig: g_noise_from={self.g_noise_from} holds off a joint noise this "
+                             "run does not have: give g_noise=True (--g-noise) too, or g_noise_from=0")
         if not self.g_mode_seeking >= 0:
             raise ValueError(f"TrainConfig: g_mode_seeking must be 0 (off) or positive, "
                              f"got {self.g_mode_seeking}")

@@ -21,8 +21,10 @@ import ctypes.util
 import numpy as np
 
 from minigan.data.codec import codec_from_info
+from minigan.models.generator import IMAGE_SIZE
 from minigan.nn import BCELoss
 from minigan.optim import Adam
+from minigan.skeleton import NUM_JOINTS
 from minigan.train import checkpoint as ckpt_io
 from minigan.train.average import standing_statistics, update_average
 from minigan.train.bone_penalty import BonePenalty
@@ -168,7 +170,11 @@ class GANTrainer:
         if self.config.g_mode_seeking:  # each label twice, with two codes: draws nothing
             y_fake, seeking = paired_labels(y), ModeSeeking()
         noise = None
-        if self.config.g_noise:  # drawn last, only with the option: runs without it keep their stream
+        if self.config.g_noise and self.iteration < self.config.g_noise_from:
+            # Held off: zero draws give the scales a zero gradient, so they stay at zero and G is the
+            # one without noise; nothing is drawn, so until then the run is the run without the option.
+            noise = np.zeros((len(y), 3, IMAGE_SIZE, NUM_JOINTS), dtype=self.config.dtype)  # (N, 3, 64, 25)
+        elif self.config.g_noise:  # drawn last, only with the option: runs without it keep their stream
             noise = self.G.noise_draws(len(y), self.rng)  # (N, 3, 64, 25)
             if seeking is not None:  # a pair shares its draws: the noise cannot set the pair apart
                 share_pairs(noise)

@@ -3,6 +3,7 @@
     python results/tiny_preset/noise_free.py           # rewrites noise_free.json (the data without noise)
     python results/tiny_preset/confusion.py RUN ...    # rewrites confusion.json (which class becomes which)
     python results/tiny_preset/truncation.py RUN ...   # rewrites truncation.json (truncated latent codes)
+    python results/tiny_preset/speed_by_class.py RUN ...  # rewrites speed_by_class.json (slow classes)
     python results/tiny_preset/summarize.py            # rewrites README.md and truncation.png here
 
 Each `evaluations/FOLDER/SETTING_sSEED.json` is the `evaluation.json` that
@@ -78,6 +79,7 @@ def tables():
     out = {group: table({name: options[name] for name in s}, runs) for group, s in settings.items()}
     out["confusion"] = confusion_tables()
     out["truncation"] = truncation_table()
+    out["speed_by_class"] = speed_tables(json.loads((HERE / "speed_by_class.json").read_text()))
     return out
 
 
@@ -126,6 +128,33 @@ def truncation_table():
         for r in e["rows"]:
             cells = " | ".join(f"{r[k]:.3g}" for k in keys)
             lines.append(f"| `{e['run']}` | {e['seed']} | {name(r['bound'])} | {cells} |")
+    return "\n".join(lines)
+
+
+def speed_tables(result):
+    """`speed_by_class.json` (written by `speed_by_class.py`) as two markdown tables of mean joint
+    speed (m/s): a row per class, then a row per joint group (the mean of the classes' values);
+    columns the real data with and without its Kinect noise and each run, a generated value also
+    as a fraction of the noise-free one."""
+    runs = result["runs"]
+    head = ("| {} | real | real, noise removed | "
+            + " | ".join(f"seed {r['seed']}{' `--g-noise`' if r['g_noise'] else ''}" for r in runs) + " |")
+    rule = "|---|---|---|" + "---|" * len(runs)
+
+    def row(name, real, clean, generated):
+        cells = " | ".join(f"{g:.3f} ({g / clean:.2f})" for g in generated)
+        return f"| {name} | {real:.3f} | {clean:.3f} | {cells} |"
+
+    real, clean = result["real"], result["real, noise removed"]
+    lines = [head.format("class"), rule]
+    for c, name in enumerate(result["classes"]):
+        lines.append(row(name, real["class"][c], clean["class"][c], [r["class"][c] for r in runs]))
+    lines.append(row("**mean of the classes**", np.mean(real["class"]), np.mean(clean["class"]),
+                     [np.mean(r["class"]) for r in runs]))
+    lines += ["", head.format("joints (mean of the classes)"), rule]
+    for group in real["group"]:
+        lines.append(row(group, np.mean(real["group"][group]), np.mean(clean["group"][group]),
+                         [np.mean(r["group"][group]) for r in runs]))
     return "\n".join(lines)
 
 
