@@ -170,6 +170,8 @@ PRESETS = {
     # each dropped a seed below 0.9. It cannot be combined with minibatch std.
     # Noise on G's joints (`g_noise`, `models/joint_noise.py`) gives the joints the data's speed on
     # eight seeds of eight but drops two of them below 0.9 accuracy (section "Noise on G's joints"): off.
+    # Held off until step 1200 (`g_noise_from`), the speed on nineteen seeds of twenty and the accuracy
+    # on nineteen too (seed 16 at 0.872): off as well.
     # A sample grid every 4 epochs (and the last): each cost ~1.5 s (the averaged G's batch
     # statistics, then the drawing; the statistics' passes now stop at G's last batch norm, a third
     # less), and every 2 epochs they were a tenth of the demo's time. Grids change no result.
