@@ -173,6 +173,8 @@ class GANTrainer:
         if self.config.g_noise and self.iteration < self.config.g_noise_from:
             # Held off: zero draws give the scales a zero gradient, so they stay at zero and G is the
             # one without noise; nothing is drawn, so until then the run is the run without the option.
+            # Adam's bias correction has mostly worn off by the step they start, so their first updates are
+            # ~13x the learning rate at step 1200 (beta1 0.5, beta2 0.999): 0.7 cm at the tiny preset's.
             noise = np.zeros((len(y), 3, IMAGE_SIZE, NUM_JOINTS), dtype=self.config.dtype)  # (N, 3, 64, 25)
         elif self.config.g_noise:  # drawn last, only with the option: runs without it keep their stream
             noise = self.G.noise_draws(len(y), self.rng)  # (N, 3, 64, 25)
