@@ -19,13 +19,13 @@ from minigan.train.torch_checkpoint import export_checkpoint, import_checkpoint
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 # Four configurations: the tiny preset's options (projection D, averaged G, bilinear upsampling),
 # every other option (the label in G's blocks, D's minibatch std, the bone penalty, the
-# mismatched labels for D, the mode-seeking term, the kinematic output, the joint noise), the
+# mismatched labels for D, the mode-seeking term, the kinematic output, the joint noise, bilinear-h), the
 # paper's plain model with the conv-transpose generator of section 4.3, and the R1 penalty.
 CONFIGS = {
     "tiny": dict(name="tiny", dim_z=8, width=16, d_width=4, batch_size=6, seed=5),
     "options": dict(name="tiny", dim_z=8, width=16, d_width=4, batch_size=6, seed=4, g_labels=True, d_mbstd=3,
                     bone_weight=0.2, d_mismatch=0.5, g_mode_seeking=0.3, g_kinematic="data", d_r1=0.0,
-                    g_noise=True),
+                    g_noise=True, upsample="bilinear-h"),
     "convtranspose": dict(name="paper", dim_z=7, width=16, d_width=4, batch_size=6, seed=3,
                           generator="convtranspose", lr=1e-3),
     # The R1 penalty (the tiny preset's; not with the minibatch std) at every second step, so that the

@@ -226,9 +226,11 @@ def test_label_conv_equals_conv_of_the_explicit_label_map(rng, N, H, W, stride, 
 # -- torch twins --------------------------------------------------------------------------------
 @pytest.mark.parametrize("make", [Generator, ConvTransposeGenerator,
                                   lambda **kw: Generator(upsample="nearest", **kw),
+                                  lambda **kw: Generator(upsample="bilinear-h", **kw),
                                   lambda **kw: Generator(channels=(32, 24, 4, 8), **kw),
                                   lambda **kw: ConvTransposeGenerator(channels=(32, 8, 12, 4), **kw)],
-                         ids=["upsample", "convtranspose", "nearest", "channels", "convtranspose-channels"])
+                         ids=["upsample", "convtranspose", "nearest", "bilinear-h", "channels",
+                              "convtranspose-channels"])
 def test_generator_forward_and_backward_match_torch(torch, rng, make):
     G = make(num_classes=5, width=32).double()
     twin = twin_of(torch, G)

@@ -18,9 +18,10 @@ from minigan.nn.resample import ReflectionPad2d, Upsample
 
 SHAPES = [(1, 2, 5, 7), (3, 2, 3, 8), (3, 1, 1, 4)]
 PADDINGS = [1, 2, (1, 2, 0, 2), (3, 0, 2, 1)]
+MODES = ["nearest", "bilinear", "bilinear-h"]
 
 
-@pytest.mark.parametrize("mode", ["nearest", "bilinear"])
+@pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("scale", [2, 3])
 @pytest.mark.parametrize("shape", SHAPES)
 def test_upsample_matches_naive_reference(rng, mode, scale, shape):
@@ -29,7 +30,7 @@ def test_upsample_matches_naive_reference(rng, mode, scale, shape):
     np.testing.assert_allclose(out, upsample_naive(x, scale, mode), rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize("mode", ["nearest", "bilinear"])
+@pytest.mark.parametrize("mode", MODES)
 def test_upsample_backward_is_the_transpose(rng, mode):
     # <dout, A x> == <A^T dout, x> for the linear map A, in float64.
     x = rng.standard_normal((2, 3, 5, 7))
@@ -40,7 +41,7 @@ def test_upsample_backward_is_the_transpose(rng, mode):
     np.testing.assert_allclose(np.sum(out * dout), np.sum(x * dx), rtol=1e-12)
 
 
-@pytest.mark.parametrize("mode", ["nearest", "bilinear"])
+@pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("scale", [2, 3])
 @pytest.mark.parametrize("shape", SHAPES)
 def test_upsample_gradcheck(rng, mode, scale, shape):
@@ -58,6 +59,7 @@ def test_reflection_pad_gradcheck(rng, padding, shape):
 @pytest.mark.parametrize("mode", ["nearest", "bilinear"])
 @pytest.mark.parametrize("scale", [2, 3])
 def test_upsample_matches_torch(torch, rng, dtype, tol, mode, scale):
+    """torch's own Upsample and interpolate (the twin's `torch_upsample` is torch's own for these)."""
     x = rng.standard_normal((3, 2, 5, 7)).astype(dtype)
     layer = Upsample(scale_factor=scale, mode=mode)
     out = layer(x)
@@ -71,6 +73,32 @@ def test_upsample_matches_torch(torch, rng, dtype, tol, mode, scale):
     np.testing.assert_allclose(dx, xt.grad.numpy(), rtol=tol, atol=tol)
     interp = torch.nn.functional.interpolate(xt, scale_factor=scale, mode=mode)
     np.testing.assert_allclose(out, interp.detach().numpy(), rtol=tol, atol=tol)
+
+
+@pytest.mark.parametrize("dtype, tol", [(np.float64, 1e-8), (np.float32, 1e-4)])
+@pytest.mark.parametrize("scale", [2, 3])
+def test_bilinear_h_matches_its_torch_twin(torch, rng, dtype, tol, scale):
+    """Bilinear along H and nearest along W against its torch twin (two torch interpolations), and
+    against torch's bilinear along H with every column repeated."""
+    from minigan.models.torch_twin import torch_upsample
+
+    x = rng.standard_normal((3, 2, 5, 7)).astype(dtype)
+    layer = Upsample(scale_factor=scale, mode="bilinear-h")
+    out = layer(x)
+    dout = rng.standard_normal(out.shape).astype(dtype)
+    dx = layer.backward(dout)
+    xt = torch.from_numpy(x).requires_grad_()
+    ref = torch_upsample(torch, "bilinear-h", scale)(xt)
+    ref.backward(torch.from_numpy(dout))
+    assert out.dtype == dtype and dx.dtype == dtype
+    np.testing.assert_allclose(out, ref.detach().numpy(), rtol=tol, atol=tol)
+    np.testing.assert_allclose(dx, xt.grad.numpy(), rtol=tol, atol=tol)
+    # Each output column is column j // scale of x interpolated along H by torch's bilinear: no
+    # blend of two columns (which, in a TSSI image, hold different joints).
+    cols = torch.nn.functional.interpolate(torch.from_numpy(x), scale_factor=(scale, 1), mode="bilinear")
+    np.testing.assert_allclose(out, np.repeat(cols.numpy(), scale, axis=3), rtol=tol, atol=tol)
+    both = torch.nn.functional.interpolate(torch.from_numpy(x), scale_factor=scale, mode="bilinear")
+    assert not np.allclose(out, both.numpy(), atol=1e-3)  # not torch's bilinear on both axes
 
 
 @pytest.mark.parametrize("dtype, tol", [(np.float64, 1e-8), (np.float32, 1e-4)])

@@ -15,6 +15,8 @@ VARIANTS = {
     "convtranspose": dict(name="paper", width=16, d_width=4, dim_z=8, generator="convtranspose"),
     "nearest-float64": dict(name="paper", width=16, d_width=4, dim_z=8, upsample="nearest", dtype="float64"),
     "tiny-channels": dict(name="tiny", d_width=4, dim_z=8, g_channels=(24, 12, 4, 2)),
+    "tiny-bilinear-h-float64": dict(name="tiny", width=16, d_width=4, dim_z=8, upsample="bilinear-h",
+                                    dtype="float64"),
 }
 
 

@@ -38,7 +38,9 @@ def add_training_options(parser):
     g.add_argument("--dim-z", type=int, help="latent dimension (paper: 100)")
     g.add_argument("--generator", choices=["upsample", "convtranspose"],
                    help="upsample + conv (paper) or the DC-GAN baseline")
-    g.add_argument("--upsample", choices=["bilinear", "nearest"], help="upsampling mode of the generator")
+    g.add_argument("--upsample", choices=["bilinear", "nearest", "bilinear-h"],
+                   help="upsampling mode of the generator (paper: bilinear; bilinear-h, not in the paper: "
+                        "bilinear along time, nearest across the joint columns)")
     g.add_argument("--d-projection", action=argparse.BooleanOptionalAction, default=None,
                    help="add the class projection term to D (not in the paper; tiny: on)")
     g.add_argument("--ema", type=float, metavar="DECAY",

@@ -34,6 +34,7 @@ from ..nn import (
     Upsample,
     check_input,
 )
+from ..nn.functional.resample import UPSAMPLE_MODES
 from .init import dcgan_init
 from .joint_noise import JointNoise
 from .kinematic import KinematicOutput
@@ -250,8 +251,8 @@ class Generator(_ConditionalGenerator):
 
     def __init__(self, dim_z=100, num_classes=60, width=512, upsample="bilinear", *, rng=None,
                  dtype=np.float32, kinematic=None, channels=None, joint_noise=False):
-        if upsample not in ("bilinear", "nearest"):
-            raise ValueError(f"Generator: upsample must be 'bilinear' or 'nearest', got {upsample!r}")
+        if upsample not in UPSAMPLE_MODES:
+            raise ValueError(f"Generator: upsample must be one of {UPSAMPLE_MODES}, got {upsample!r}")
         block = functools.partial(upsample_block, mode=upsample)
         super().__init__(dim_z, num_classes, width, block, rng, dtype, kinematic, channels, joint_noise)
         self.upsample = upsample

@@ -15,6 +15,7 @@ import functools
 import numpy as np
 
 from ..nn import BatchNorm2d, ReflectionPad2d, ReLU, Sequential, Tanh, Upsample
+from ..nn.functional.resample import UPSAMPLE_MODES
 from .discriminator import LabelConv2d
 from .generator import Generator, _ConditionalGenerator
 
@@ -46,8 +47,8 @@ class LabelledGenerator(Generator):
 
     def __init__(self, dim_z=100, num_classes=60, width=512, upsample="bilinear", *, rng=None,
                  dtype=np.float32, kinematic=None, channels=None, joint_noise=False):
-        if upsample not in ("bilinear", "nearest"):
-            raise ValueError(f"LabelledGenerator: upsample must be 'bilinear' or 'nearest', got {upsample!r}")
+        if upsample not in UPSAMPLE_MODES:
+            raise ValueError(f"LabelledGenerator: upsample must be one of {UPSAMPLE_MODES}, got {upsample!r}")
         block = functools.partial(labelled_block, mode=upsample, num_classes=int(num_classes))
         # Generator's own __init__ would build the paper's blocks: go one level up with these instead.
         _ConditionalGenerator.__init__(self, dim_z, num_classes, width, block, rng, dtype, kinematic,

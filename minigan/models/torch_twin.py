@@ -44,6 +44,23 @@ def torch_joint_noise(torch, x, noise, scale, E, half_span):
     return x + (noise * coef[None, :, None, :]) @ E  # (N, 3, H, W)
 
 
+def torch_upsample(torch, mode, scale=2):
+    """The twin of minigan's `Upsample(scale_factor=scale, mode=mode)`: torch's own for "nearest" and
+    "bilinear"; for "bilinear-h" (bilinear along H, nearest along W, not torch's) bilinear by
+    (scale, 1), whose unit step along W is the identity, then nearest by (1, scale). A module
+    without parameters either way, so the Sequential's indices and the state dict's keys are the same."""
+    nn = torch.nn
+    if mode != "bilinear-h":
+        return nn.Upsample(scale_factor=scale, mode=mode)
+
+    class BilinearH(nn.Module):
+        def forward(self, x):
+            x = nn.functional.interpolate(x, scale_factor=(scale, 1), mode="bilinear")  # (N, C, sH, W)
+            return nn.functional.interpolate(x, scale_factor=(1, scale), mode="nearest")  # (N, C, sH, sW)
+
+    return BilinearH()
+
+
 def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", deconv=False, labelled=False,
                     kinematic=None, channels=None, joint_noise=None):
     """The twin of `Generator` (`deconv=True`: of `ConvTransposeGenerator`; `labelled=True`: of
@@ -71,7 +88,7 @@ def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", decon
                     layers = [nn.ConvTranspose2d(ch[i], ch[i + 1], 4, 2, 1, bias=False)]
                 else:
                     extra = num_classes if labelled else 0  # the label planes beside the block's input
-                    layers = [nn.Upsample(scale_factor=2, mode=upsample), nn.ReflectionPad2d(1),
+                    layers = [torch_upsample(torch, upsample), nn.ReflectionPad2d(1),
                               nn.Conv2d(ch[i] + extra, ch[i + 1], 3, bias=False)]
                 layers += [nn.Tanh()] if i == 3 else [nn.BatchNorm2d(ch[i + 1]), nn.ReLU()]
                 blocks.append(nn.Sequential(*layers))

@@ -1,5 +1,6 @@
 """`Upsample` (nearest / bilinear, integer scale) and `ReflectionPad2d` (math in `functional.resample`)."""
 from .functional.resample import (
+    UPSAMPLE_MODES,
     _check_padding,
     _check_scale,
     reflection_pad2d_backward,
@@ -15,6 +16,7 @@ class Upsample(KernelModule):
 
     torch's first positional argument is `size`, so pass `scale_factor` by keyword in shared code.
     Bilinear uses torch's `align_corners=False` (the default); `align_corners=True` is not supported.
+    `mode="bilinear-h"` (not torch's) is bilinear along H and nearest along W (`functional.resample`).
 
     Shapes:
         x: (N, C, H, W) -> out: (N, C, H * scale_factor, W * scale_factor)
@@ -23,12 +25,12 @@ class Upsample(KernelModule):
     def __init__(self, scale_factor=2, mode="nearest", align_corners=None):
         super().__init__()
         self.scale_factor = _check_scale("Upsample", scale_factor)
-        if mode not in ("nearest", "bilinear"):
-            raise ValueError(f"Upsample: mode must be 'nearest' or 'bilinear', got {mode!r}")
+        if mode not in UPSAMPLE_MODES:
+            raise ValueError(f"Upsample: mode must be one of {UPSAMPLE_MODES}, got {mode!r}")
         if align_corners:
             raise ValueError("Upsample: align_corners=True is not supported "
                              "(only torch's default align_corners=False)")
-        if align_corners is not None and mode == "nearest":
+        if align_corners is not None and mode != "bilinear":
             raise ValueError("Upsample: align_corners only applies to mode='bilinear' "
                              "(torch raises here too)")
         self.mode = mode

@@ -6,6 +6,7 @@ A `TrainConfig` holds every number a run depends on. It is saved in each checkpo
 import dataclasses
 
 from minigan.models.generator import block_channels
+from minigan.nn.functional.resample import UPSAMPLE_MODES
 
 GENERATORS = ("upsample", "convtranspose")
 
@@ -78,8 +79,8 @@ class TrainConfig:
             raise ValueError(f"TrainConfig: lr must be positive, got {self.lr}")
         if self.generator not in GENERATORS:
             raise ValueError(f"TrainConfig: generator must be one of {GENERATORS}, got {self.generator!r}")
-        if self.upsample not in ("bilinear", "nearest"):
-            raise ValueError(f"TrainConfig: upsample must be 'bilinear' or 'nearest', got {self.upsample!r}")
+        if self.upsample not in UPSAMPLE_MODES:
+            raise ValueError(f"TrainConfig: upsample must be one of {UPSAMPLE_MODES}, got {self.upsample!r}")
         if self.dtype not in ("float32", "float64"):
             raise ValueError(f"TrainConfig: dtype must be 'float32' or 'float64', got {self.dtype!r}")
         if self.sample_every < 0:

@@ -1,4 +1,4 @@
-"""Upsampling (nearest and bilinear, integer scale) and reflection padding, forward and backward.
+"""Upsampling (nearest, bilinear and bilinear-h, integer scale) and reflection padding, forward and backward.
 
 Bilinear follows torch's `align_corners=False`: output pixel `dst` reads the source coordinate
 
@@ -9,6 +9,11 @@ Bilinear is separable: with the (H*s, H) and (W*s, W) interpolation matrices U_H
 image is `U_H @ X @ U_W^T`, and its backward is the transpose, `U_H^T @ dY @ U_W`. The fast kernel
 computes exactly that as two BLAS products over the whole batch, several times faster than slice
 arithmetic over the output phases (measured: 2-10x at the generator's shapes).
+
+`mode="bilinear-h"` (not torch's, not in the paper) is bilinear along H and nearest along W: the
+same two products with U_W the nearest matrix (each column copied s times). In a TSSI image H is
+time and W the joints' columns, so it interpolates between frames without blending neighbouring
+columns, which hold different joints (its torch twin: bilinear by (s, 1), then nearest by (1, s)).
 """
 import numpy as np
 
@@ -52,13 +57,29 @@ def interpolation_matrix(n, s, dtype=np.float64):
     return bilinear_matrix(n, n * s, dtype)
 
 
+def nearest_matrix(n, s, dtype=np.float64):
+    """The (n*s, n) matrix of nearest upsampling by an integer `s` along one axis: row i reads i // s."""
+    m = np.zeros((n * s, n), dtype=dtype)
+    m[np.arange(n * s), np.arange(n * s) // s] = 1
+    return m
+
+
+UPSAMPLE_MODES = ("nearest", "bilinear", "bilinear-h")
+
+
+def _separable_matrices(H, W, s, mode, dtype):
+    """(U_H, U_W) of a separable mode: bilinear on both axes, or bilinear on H and nearest on W."""
+    UW = interpolation_matrix(W, s, dtype) if mode == "bilinear" else nearest_matrix(W, s, dtype)
+    return interpolation_matrix(H, s, dtype), UW
+
+
 def upsample_forward(x, scale_factor=2, mode="nearest"):
     """Upsample an NCHW batch by an integer factor, like torch's `F.interpolate(align_corners=False)`.
 
     Shapes:
         x: (N, C, H, W) -> out: (N, C, H * s, W * s)
     `mode="nearest"` copies source pixel `floor(dst / s)`; `mode="bilinear"` blends as described in
-    the module docstring. Returns (out, cache).
+    the module docstring, `mode="bilinear-h"` along H only. Returns (out, cache).
     """
     _check_4d("upsample_forward", x)
     s = _check_scale("upsample_forward", scale_factor)
@@ -66,13 +87,13 @@ def upsample_forward(x, scale_factor=2, mode="nearest"):
     if mode == "nearest":
         out = np.broadcast_to(x[:, :, :, None, :, None], (N, C, H, s, W, s))  # (N, C, H, s, W, s)
         out = out.reshape(N, C, H * s, W * s)  # (N, C, H*s, W*s), a copy
-    elif mode == "bilinear":
-        UH, UW = interpolation_matrix(H, s, x.dtype), interpolation_matrix(W, s, x.dtype)
+    elif mode in ("bilinear", "bilinear-h"):
+        UH, UW = _separable_matrices(H, W, s, mode, x.dtype)  # (H*s, H), (W*s, W)
         out = x.reshape(N * C * H, W) @ UW.T  # (N*C*H, W*s): every row at once, one BLAS product
         out = np.matmul(UH, out.reshape(N * C, H, W * s))  # (N*C, H*s, W*s)
         out = out.reshape(N, C, H * s, W * s)
     else:
-        raise ValueError(f"upsample_forward: mode must be 'nearest' or 'bilinear', got {mode!r}")
+        raise ValueError(f"upsample_forward: mode must be one of {UPSAMPLE_MODES}, got {mode!r}")
     return out, (x.shape, s, mode)
 
 
@@ -86,7 +107,7 @@ def upsample_backward(dout, cache):
         # Each source pixel was copied into an s x s block: its gradient is the block's sum.
         return dout.reshape(N, C, H, s, W, s).sum(axis=(3, 5))  # (N, C, H, W)
     # The transpose of the forward's two products, in reverse order.
-    UH, UW = interpolation_matrix(H, s, dout.dtype), interpolation_matrix(W, s, dout.dtype)
+    UH, UW = _separable_matrices(H, W, s, mode, dout.dtype)  # (H*s, H), (W*s, W)
     dx = np.matmul(UH.T, dout.reshape(N * C, H * s, W * s))  # (N*C, H, W*s)
     dx = dx.reshape(N * C * H, W * s) @ UW  # (N*C*H, W)
     return dx.reshape(N, C, H, W)

@@ -24,11 +24,14 @@ def _sources(dst, size, s, mode):
 
 
 def _taps(H, W, s, mode):
-    """Every output pixel (i, j) with the four (row, col, weight) it blends."""
+    """Every output pixel (i, j) with the four (row, col, weight) it blends. `bilinear-h` is bilinear
+    along the rows and nearest along the columns: the second column neighbour has weight 0."""
+    row_mode = "nearest" if mode == "nearest" else "bilinear"
+    col_mode = "bilinear" if mode == "bilinear" else "nearest"
     for i in range(H * s):
-        i0, i1, a = _sources(i, H, s, mode)
+        i0, i1, a = _sources(i, H, s, row_mode)
         for j in range(W * s):
-            j0, j1, b = _sources(j, W, s, mode)
+            j0, j1, b = _sources(j, W, s, col_mode)
             if mode == "nearest":
                 yield i, j, [(i0, j0, 1.0)]
             else:
@@ -38,8 +41,9 @@ def _taps(H, W, s, mode):
 
 def upsample_forward_naive(x, scale_factor=2, mode="nearest"):
     """out[:, :, i, j] = the weighted sum of its source pixels. Shapes: (N, C, H, W) -> (N, C, H*s, W*s)."""
-    if mode not in ("nearest", "bilinear"):
-        raise ValueError(f"upsample_forward_naive: mode must be 'nearest' or 'bilinear', got {mode!r}")
+    if mode not in ("nearest", "bilinear", "bilinear-h"):
+        raise ValueError(f"upsample_forward_naive: mode must be 'nearest', 'bilinear' or 'bilinear-h', "
+                         f"got {mode!r}")
     s = int(scale_factor)
     N, C, H, W = x.shape
     out = np.zeros((N, C, H * s, W * s), dtype=x.dtype)
