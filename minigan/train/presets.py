@@ -31,7 +31,7 @@ class TrainConfig:
     width: int = 512
     d_width: int = 64
     generator: str = "upsample"  # "convtranspose": the DC-GAN baseline of section 4.3
-    upsample: str = "bilinear"
+    upsample: str = "bilinear"  # "nearest"; "bilinear-h": bilinear along time only (not in the paper)
     batch_size: int = 64
     lr: float = 2e-4  # the paper's
     beta1: float = 0.5  # DC-GAN's convention; the paper does not give Adam's betas
