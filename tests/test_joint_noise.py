@@ -250,6 +250,17 @@ def test_a_hold_off_without_noise_or_a_step_is_refused(changes, message):
         _config(**changes)
 
 
+def test_turning_the_noise_off_turns_its_hold_off_off():
+    """On a configuration that holds its noise off until a step, g_noise=False alone (`--no-g-noise`)
+    gives the run without noise; with an explicit g_noise_from it is still refused."""
+    held = _config(g_noise_from=10)
+    assert held.replace(g_noise=False).g_noise_from == 0 and not held.replace(g_noise=False).g_noise
+    assert held.replace(g_noise=None).g_noise_from == 10  # an unset option changes nothing
+    assert held.replace(g_noise=True).g_noise_from == 10
+    with pytest.raises(ValueError, match="holds off a joint noise this run does not have"):
+        held.replace(g_noise=False, g_noise_from=10)
+
+
 def test_samples_do_not_depend_on_the_batch_size_and_follow_the_seed(codec):
     G = LabelledGenerator(dim_z=6, num_classes=2, width=16, rng=np.random.default_rng(3), joint_noise=True,
                           dtype=np.float64)

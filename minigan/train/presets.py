@@ -142,8 +142,13 @@ class TrainConfig:
         return 0.0
 
     def replace(self, **changes):
-        """A copy with `changes` applied; None values are ignored (unset command-line options)."""
-        return dataclasses.replace(self, **{k: v for k, v in changes.items() if v is not None})
+        """A copy with `changes` applied; None values are ignored (unset command-line options).
+        Turning the joint noise off turns its hold-off off too (`g_noise_from` then means nothing), so
+        `--no-g-noise` alone works on a preset that holds its noise off; given with it, it is an error."""
+        changes = {k: v for k, v in changes.items() if v is not None}
+        if changes.get("g_noise") is False and "g_noise_from" not in changes:
+            changes["g_noise_from"] = 0
+        return dataclasses.replace(self, **changes)
 
 
 PRESETS = {
