@@ -183,9 +183,11 @@ def test_g_noise_trains_samples_and_a_resume_keeps_it(capsys, tmp_path):
     from minigan.train.build import load_generator
 
     run = tmp_path / "run"
-    assert main(["train", *SMALL, "--g-noise", "--out", str(run)]) == 0
+    # The tiny preset holds its noise off until step 1200: from step 0 here, to see it trained.
+    assert main(["train", *SMALL, "--g-noise-from", "0", "--out", str(run)]) == 0
     ck = load_checkpoint(run)
-    assert ck.config["g_noise"] is True and "joint_noise.scale" in ck.generator
+    assert ck.config["g_noise"] is True and ck.config["g_noise_from"] == 0
+    assert "joint_noise.scale" in ck.generator
     assert np.abs(ck.generator["joint_noise.scale"]).max() > 0  # trained from zero
     assert load_generator(run).joint_noise is not None  # rebuilt from the checkpoint's config
     out = tmp_path / "s"
@@ -197,12 +199,15 @@ def test_g_noise_trains_samples_and_a_resume_keeps_it(capsys, tmp_path):
                     "--g-noise False (the run's: True)")
     _one_line_error(capsys, ["train", "--resume", str(run), "--g-noise-from", "3"],
                     "--g-noise-from 3 (the run's: 0)")
-    _one_line_error(capsys, ["train", *SMALL, "--g-noise-from", "3", "--out", str(tmp_path / "bad")],
+    _one_line_error(capsys, ["train", *SMALL, "--no-g-noise", "--g-noise-from", "3",
+                             "--out", str(tmp_path / "bad")],
                     "holds off a joint noise this run does not have")
-    assert "joint_noise.scale" not in load_checkpoint(_plain(tmp_path)).generator
+    plain = load_checkpoint(_plain(tmp_path))  # --no-g-noise alone: the preset's hold-off goes too
+    assert "joint_noise.scale" not in plain.generator
+    assert plain.config["g_noise"] is False and plain.config["g_noise_from"] == 0
 
 
 def _plain(tmp_path):
     run = tmp_path / "plain"
-    assert main(["train", *SMALL, "--out", str(run)]) == 0
+    assert main(["train", *SMALL, "--no-g-noise", "--out", str(run)]) == 0
     return run

@@ -158,8 +158,10 @@ def data():
 
 
 def _config(**changes):
+    """The tiny preset, small, with its joint noise drawn from the first step (the preset holds it off
+    until step 1200)."""
     base = dict(dim_z=8, width=8, d_width=2, batch_size=4, epochs=2, seed=3, sample_every=0, g_noise=True,
-                dtype="float64")
+                g_noise_from=0, dtype="float64")
     return get_preset("tiny", **{**base, **changes})
 
 

@@ -73,8 +73,9 @@ def data():
 
 def g_gradients(data, weight):
     """G's parameter gradients after one train_step on paired labels, D frozen; and what it used."""
+    # Without the joint noise: G called outside a trainer would draw it afresh at every call.
     config = get_preset("tiny", dim_z=6, width=8, d_width=2, batch_size=6, dtype="float64",
-                        g_mode_seeking=0.0)
+                        g_mode_seeking=0.0, g_noise=False)
     G, D = build_models(config, data.num_classes, np.random.default_rng(0))
     G.codec = Codec.of(data)  # the kinematic output decodes with it
     rng = np.random.default_rng(1)

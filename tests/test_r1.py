@@ -157,8 +157,9 @@ def test_train_step_adds_the_r1_gradient_to_d_only(data):
     from minigan.train.build import build_models
     from minigan.train.trainer import train_step
 
+    # Without the joint noise: G called outside a trainer would draw it afresh at every call.
     config = get_preset("tiny", dim_z=6, width=8, d_width=2, batch_size=4, dtype="float64",
-                        g_mode_seeking=0.0, d_mismatch=0.0)
+                        g_mode_seeking=0.0, d_mismatch=0.0, g_noise=False)
     x, y = data.images[:4].astype(np.float64), data.labels[:4]
     z = np.random.default_rng(1).standard_normal((4, 6))
     grads = []

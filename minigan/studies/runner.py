@@ -58,11 +58,12 @@ class Sizes:
 # The miniature model of every study: the tiny preset's model as it was (G 64 -> 3, D 8 -> 64, dim_z
 # 32, batch 64, lr 5e-4, projection discriminator and averaged G on), with no sample grids written. The
 # studies were measured before the matching-aware D, the labels in G's blocks, the mode-seeking term,
-# the kinematic output, batch 32, width 96 and the R1 penalty joined the preset: their model keeps the
-# earlier setting, so that results/<study>/ stays what this code reruns. (Their budgets are steps:
-# epochs do not count.)
+# the kinematic output, batch 32, width 96, the R1 penalty, bilinear-h and the joint noise joined the
+# preset: their model keeps the earlier setting, so that results/<study>/ stays what this code reruns.
+# (Their budgets are steps: epochs do not count.)
 FULL_BASE = get_preset("tiny", sample_every=0, g_labels=False, d_mismatch=0.0, g_mode_seeking=0.0,
-                       g_kinematic="off", batch_size=64, width=64, epochs=40, d_r1=0.0)
+                       g_kinematic="off", batch_size=64, width=64, epochs=40, d_r1=0.0, upsample="bilinear",
+                       g_noise=False)
 # Quick mode: seconds, not a measurement. A model this small learns little; the averaged generator is
 # off because re-measuring its BatchNorm statistics at each evaluation would cost most of the time.
 QUICK_BASE = FULL_BASE.replace(width=8, d_width=4, dim_z=8, batch_size=8, ema=0.0)

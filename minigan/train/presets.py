@@ -174,16 +174,22 @@ PRESETS = {
     # run afterwards), where gamma 0.01 reached it on fifteen and no penalty on eight of twelve
     # (results/tiny_preset/, section "The R1 penalty"); gamma 0.005 and 0.1 were worse, 0.04 and 0.03
     # each dropped a seed below 0.9. It cannot be combined with minibatch std.
-    # Noise on G's joints (`g_noise`, `models/joint_noise.py`) gives the joints the data's speed on
-    # eight seeds of eight but drops two of them below 0.9 accuracy (section "Noise on G's joints"): off.
-    # Held off until step 1200 (`g_noise_from`), the speed on nineteen seeds of twenty and the accuracy
-    # on nineteen too (seed 16 at 0.872): off as well.
+    # G upsamples bilinearly along time only, nearest across the joint columns (`upsample="bilinear-h"`),
+    # so that no layer blends two neighbouring columns, which hold different joints; and G's joints get
+    # a learned sensor-like tremble (`g_noise`, `models/joint_noise.py`) from step 1200 of 1600 on
+    # (`g_noise_from`): the data's joint speed comes partly from its sensor's noise, which G's smooth
+    # layers cannot make, and held off, the tremble is added to motions already formed. Over seeds 0-19
+    # against the preset before (results/tiny_preset/, "The preset as shipped"): every target on 17
+    # seeds where it met them on none (the joint speed on 18 against 0), FID 16.4 against 20.8, at
+    # accuracy 0.924 against 0.930, seed 13 at 0.874. From the start the noise dropped two seeds of
+    # eight below 0.9 accuracy; from step 1000, two of six.
     # A sample grid every 4 epochs (and the last): each cost ~1.5 s (the averaged G's batch
     # statistics, then the drawing; the statistics' passes now stop at G's last batch norm, a third
     # less), and every 2 epochs they were a tenth of the demo's time. Grids change no result.
     "tiny": TrainConfig(preset="tiny", dim_z=32, width=96, d_width=8, batch_size=32, lr=5e-4, epochs=32,
                         n_per_class=200, sample_every=4, d_projection=True, ema=0.99, g_labels=True,
-                        d_mismatch=1.0, g_mode_seeking=0.1, g_kinematic="data", d_r1=0.02),
+                        d_mismatch=1.0, g_mode_seeking=0.1, g_kinematic="data", d_r1=0.02,
+                        upsample="bilinear-h", g_noise=True, g_noise_from=1200),
 }
 
 
