@@ -67,7 +67,8 @@ def measure(runs):
         sys.exit("speed_by_class.py: every RUN must train on the same embedded synthetic data")
     data = load_training_data(configs[0], progress=False)
     return {"classes": list(data.class_names), **real_tables(configs[0]),
-            "runs": [{"run": str(run), "seed": c.seed, "g_noise": bool(c.g_noise),
+            "runs": [{"run": str(run), "seed": c.seed, "upsample": c.upsample, "g_noise": bool(c.g_noise),
+                      "g_noise_from": c.g_noise_from if c.g_noise else 0,
                       **generated_table(run, data)} for run, c in zip(runs, configs)]}
 
 

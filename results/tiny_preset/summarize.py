@@ -132,14 +132,22 @@ def truncation_table():
     return "\n".join(lines)
 
 
+def _run_label(run):
+    """'seed 0, bilinear-h, noise from 1200': a run of speed_by_class.json by its seed, G's upsampling
+    and its joint noise (runs recorded before the upsampling was: bilinear)."""
+    label = f"seed {run['seed']}, {run.get('upsample', 'bilinear')}"
+    if run["g_noise"]:
+        label += ", noise" + (f" from {run['g_noise_from']}" if run.get("g_noise_from") else "")
+    return label
+
+
 def speed_tables(result):
     """`speed_by_class.json` (written by `speed_by_class.py`) as two markdown tables of mean joint
     speed (m/s): a row per class, then a row per joint group (the mean of the classes' values);
     columns the real data with and without its Kinect noise and each run, a generated value also
     as a fraction of the noise-free one."""
     runs = result["runs"]
-    head = ("| {} | real | real, noise removed | "
-            + " | ".join(f"seed {r['seed']}{' `--g-noise`' if r['g_noise'] else ''}" for r in runs) + " |")
+    head = "| {} | real | real, noise removed | " + " | ".join(_run_label(r) for r in runs) + " |"
     rule = "|---|---|---|" + "---|" * len(runs)
 
     def row(name, real, clean, generated):
