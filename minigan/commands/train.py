@@ -40,7 +40,7 @@ def add_training_options(parser):
                    help="upsample + conv (paper) or the DC-GAN baseline")
     g.add_argument("--upsample", choices=["bilinear", "nearest", "bilinear-h"],
                    help="upsampling mode of the generator (paper: bilinear; bilinear-h, not in the paper: "
-                        "bilinear along time, nearest across the joint columns)")
+                        "bilinear along time, nearest across the joint columns; tiny: bilinear-h)")
     g.add_argument("--d-projection", action=argparse.BooleanOptionalAction, default=None,
                    help="add the class projection term to D (not in the paper; tiny: on)")
     g.add_argument("--ema", type=float, metavar="DECAY",
@@ -72,10 +72,11 @@ def add_training_options(parser):
                         "paper: off)")
     g.add_argument("--g-noise", action=argparse.BooleanOptionalAction, default=None,
                    help="add sensor-like noise to G's joints, one learned scale per joint and axis from "
-                        "zero (StyleGAN's noise inputs; not in the paper; paper: off)")
+                        "zero (StyleGAN's noise inputs; not in the paper; paper: off; tiny: on, from step "
+                        "1200; --no-g-noise turns it and its hold-off off)")
     g.add_argument("--g-noise-from", type=int, metavar="STEP",
                    help="with --g-noise: G's joint noise drawn from step STEP on, held at zero before it "
-                        "(0, the default: from the start)")
+                        "(0: from the start, the default outside tiny; tiny: 1200)")
     g.add_argument("--g-channels", type=_channel_list, metavar="C0,C1,C2,C3",
                    help="the input channels of G's four blocks instead of width, width/2, width/4, "
                         "width/8 (not in the paper; e.g. 160,80,16,8: wide where the maps are small); "
