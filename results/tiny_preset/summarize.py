@@ -63,7 +63,7 @@ def table(settings, runs):
     return "\n".join(lines)
 
 
-GROUPS = ("final", "r1", "upsample", "jointnoise", "width", "channels", "avx2", "kinematic", "round2",
+GROUPS = ("final", "next", "r1", "upsample", "jointnoise", "width", "channels", "avx2", "kinematic", "round2",
           "outnoise", "before", "mismatch", "combinations", "seeking", "balance", "settings", "levers",
           "screening")
 
