@@ -32,7 +32,8 @@ CONFIGS = {
     # The R1 penalty (the tiny preset's; not with the minibatch std) at every second step, so that the
     # compared step has it. minigan takes its gradient by a central difference, torch by a double
     # backward: they differ by the difference's truncation error, 1e-8 or less on the preset before
-    # bilinear-h and the joint noise (kept here), 1.1e-8 with them.
+    # bilinear-h and the joint noise (kept here), 1.1e-8 with them (there it falls with the square of
+    # the step: 0.027 at a step of 1e-3, 1.1e-4 at 1e-4, 1.1e-8 at float64's default 1e-6).
     "r1": dict(name="tiny", dim_z=8, width=16, d_width=4, batch_size=6, seed=6, d_r1=0.3, d_r1_every=2,
                upsample="bilinear", g_noise=False),
 }
