@@ -1,4 +1,5 @@
-"""`Upsample` (nearest / bilinear, integer scale) and `ReflectionPad2d` (math in `functional.resample`)."""
+"""`Upsample` (nearest, bilinear, bilinear-h; integer scale) and `ReflectionPad2d` (math in
+`functional.resample`)."""
 from .functional.resample import (
     UPSAMPLE_MODES,
     _check_padding,
