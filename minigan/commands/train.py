@@ -59,7 +59,7 @@ def add_training_options(parser):
                         "(a matching-aware D; not in the paper; 0: off, the paper; tiny: 1)")
     g.add_argument("--g-mode-seeking", type=float, metavar="W",
                    help="ask G for each label twice and add W x the mode-seeking term (MSGAN) to its "
-                        "loss (not in the paper; 0: off, the paper; tiny: 0.1)")
+                        "loss (not in the paper; 0: off, the paper; tiny: 0.05)")
     g.add_argument("--d-r1", type=float, metavar="GAMMA",
                    help="add the R1 penalty (GAMMA / 2 x the squared gradient of D's logit at the real "
                         "images, Mescheder et al. 2018) to D's loss (not in the paper; 0: off, the paper; "

@@ -183,12 +183,18 @@ PRESETS = {
     # seeds where it met them on none (the joint speed on 18 against 0), FID 16.4 against 20.8, at
     # accuracy 0.924 against 0.930, seed 13 at 0.874. From the start the noise dropped two seeds of
     # eight below 0.9 accuracy; from step 1000, two of six.
+    # The mode-seeking weight is 0.05 since the joint noise joined (0.1 before): seeds 0-19 met every
+    # target on all twenty where 0.1 met them on seventeen, accuracy 0.946 +- 0.018 against 0.924 +-
+    # 0.019 (higher on eighteen, the lowest 0.904 against 0.874), FID 13.7 against 16.4, for less
+    # variety (multimodality 6.35 against 6.88, the real data's 5.87; results/tiny_preset/, "The
+    # preset as shipped"). On the preset of batch 64 and on that of width 96 without R1, 0.05 was no
+    # better than 0.1.
     # A sample grid every 4 epochs (and the last): each cost ~1.5 s (the averaged G's batch
     # statistics, then the drawing; the statistics' passes now stop at G's last batch norm, a third
     # less), and every 2 epochs they were a tenth of the demo's time. Grids change no result.
     "tiny": TrainConfig(preset="tiny", dim_z=32, width=96, d_width=8, batch_size=32, lr=5e-4, epochs=32,
                         n_per_class=200, sample_every=4, d_projection=True, ema=0.99, g_labels=True,
-                        d_mismatch=1.0, g_mode_seeking=0.1, g_kinematic="data", d_r1=0.02,
+                        d_mismatch=1.0, g_mode_seeking=0.05, g_kinematic="data", d_r1=0.02,
                         upsample="bilinear-h", g_noise=True, g_noise_from=1200),
 }
 
