@@ -33,3 +33,38 @@ def test_quickstart_commands_exist():
     names = {n for n, _, _ in COMMANDS}
     for cmd in re.findall(r"`minigan ([a-z-]+)", text):
         assert cmd in names, cmd
+
+
+# What makes the tiny preset other than the paper's model without being an option: its sizes.
+SIZES = {"preset", "dim_z", "width", "d_width", "batch_size", "lr", "epochs", "n_per_class", "sample_every"}
+
+
+def _option_bullets():
+    """{flag: its bullet} of the README's section on what the tiny preset adds to the paper."""
+    section = README.read_text().split("### What the `tiny` preset adds")[1].split("\n### ")[0]
+    bullet = r"^- `(--[a-z0-9-]+)[^\n]*(?:\n  [^\n]*)*"  # its first line and the indented ones after it
+    return {m.group(1): m.group(0) for m in re.finditer(bullet, section, re.M)}
+
+
+def test_the_tiny_presets_options_are_off_in_the_paper_preset_and_the_readme_gives_their_values():
+    import dataclasses
+
+    from minigan.train.presets import TrainConfig, get_preset
+
+    paper, tiny = get_preset("paper"), get_preset("tiny")
+    assert paper == TrainConfig(preset="paper")  # the paper preset is the defaults: every option off
+    beyond = {f.name for f in dataclasses.fields(TrainConfig)
+              if getattr(tiny, f.name) != getattr(paper, f.name)} - SIZES
+    assert beyond == {"d_projection", "ema", "g_labels", "d_mismatch", "g_mode_seeking", "g_kinematic",
+                      "d_r1", "upsample", "g_noise", "g_noise_from"}
+    bullets = _option_bullets()
+    for name in sorted(beyond - {"g_noise_from"}):
+        flag, value = "--" + name.replace("_", "-"), getattr(tiny, name)
+        head = bullets[flag].split(")")[0]  # "- `--flag [VALUE]` (tiny: ..."
+        if isinstance(value, bool):
+            assert "(tiny: on" in head, head
+        elif isinstance(value, str):
+            assert f"`{flag} {value}`" in head, head
+        else:  # a weight: written as the flag's value ("--d-r1 0.02") or in the parenthesis ("tiny: 0.05")
+            assert f"tiny: {value:g}" in head or f"`{flag} {value:g}` (tiny: on" in head, head
+    assert f"from step {tiny.g_noise_from} " in bullets["--g-noise"]

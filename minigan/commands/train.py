@@ -69,7 +69,7 @@ def add_training_options(parser):
     g.add_argument("--g-kinematic", choices=["off", "own", "data"],
                    help="G's output re-made along the kinematic tree with bones that keep their length: "
                         "each sequence's own mean length or the training data's (not in the paper; "
-                        "paper: off)")
+                        "paper: off; tiny: data)")
     g.add_argument("--g-noise", action=argparse.BooleanOptionalAction, default=None,
                    help="add sensor-like noise to G's joints, one learned scale per joint and axis from "
                         "zero (StyleGAN's noise inputs; not in the paper; paper: off; tiny: on, from step "
