@@ -4,6 +4,7 @@ import sys
 
 import numpy as np
 import pytest
+from preset_checks import tiny_options
 
 from minigan.cli import main
 
@@ -144,22 +145,13 @@ def test_the_options_beyond_the_paper_reach_the_config(capsys, tmp_path):
 
 def test_train_help_gives_the_tiny_presets_value_of_every_option_beyond_the_paper():
     import argparse
-    import dataclasses
 
     from minigan.commands.train import add_training_options
-    from minigan.train.presets import TrainConfig, get_preset
 
     parser = argparse.ArgumentParser()
     add_training_options(parser)
     helps = {a.dest: a.help for a in parser._actions}
-    paper, tiny = get_preset("paper"), get_preset("tiny")
-    sizes = {"preset", "dim_z", "width", "d_width", "batch_size", "lr", "epochs", "n_per_class",
-             "sample_every"}  # the tiny preset's sizes, not options
-    beyond = [f.name for f in dataclasses.fields(TrainConfig)
-              if getattr(tiny, f.name) != getattr(paper, f.name) and f.name not in sizes]
-    assert len(beyond) == 10  # tests/test_readme.py names them
-    for name in beyond:
-        value = getattr(tiny, name)
+    for name, value in tiny_options().items():  # every field where tiny is not the paper (off), sizes aside
         shown = "on" if isinstance(value, bool) else value if isinstance(value, str) else f"{value:g}"
         assert f"tiny: {shown}" in helps[name], (name, helps[name])
 

@@ -1,6 +1,9 @@
-"""The README's gradient-check example runs as written, and its quickstart names real commands."""
+"""The README's gradient-check example runs as written, its quickstart names real commands, and its
+options section gives the tiny preset's value of every option beyond the paper."""
 import pathlib
 import re
+
+from preset_checks import tiny_options
 
 README = pathlib.Path(__file__).resolve().parent.parent / "README.md"
 
@@ -35,9 +38,6 @@ def test_quickstart_commands_exist():
         assert cmd in names, cmd
 
 
-# What makes the tiny preset other than the paper's model without being an option: its sizes.
-SIZES = {"preset", "dim_z", "width", "d_width", "batch_size", "lr", "epochs", "n_per_class", "sample_every"}
-
 
 def _option_bullets():
     """{flag: its bullet} of the README's section on what the tiny preset adds to the paper."""
@@ -47,19 +47,13 @@ def _option_bullets():
 
 
 def test_the_tiny_presets_options_are_off_in_the_paper_preset_and_the_readme_gives_their_values():
-    import dataclasses
-
-    from minigan.train.presets import TrainConfig, get_preset
-
-    paper, tiny = get_preset("paper"), get_preset("tiny")
-    assert paper == TrainConfig(preset="paper")  # the paper preset is the defaults: every option off
-    beyond = {f.name for f in dataclasses.fields(TrainConfig)
-              if getattr(tiny, f.name) != getattr(paper, f.name)} - SIZES
-    assert beyond == {"d_projection", "ema", "g_labels", "d_mismatch", "g_mode_seeking", "g_kinematic",
-                      "d_r1", "upsample", "g_noise", "g_noise_from"}
+    options = tiny_options()  # every field where tiny is not the paper (off), sizes aside
     bullets = _option_bullets()
-    for name in sorted(beyond - {"g_noise_from"}):
-        flag, value = "--" + name.replace("_", "-"), getattr(tiny, name)
+    for name, value in sorted(options.items()):
+        if name == "g_noise_from":  # said in --g-noise's bullet
+            assert f"from step {value} " in bullets["--g-noise"]
+            continue
+        flag = "--" + name.replace("_", "-")
         head = bullets[flag].split(")")[0]  # "- `--flag [VALUE]` (tiny: ..."
         if isinstance(value, bool):
             assert "(tiny: on" in head, head
@@ -67,4 +61,3 @@ def test_the_tiny_presets_options_are_off_in_the_paper_preset_and_the_readme_giv
             assert f"`{flag} {value}`" in head, head
         else:  # a weight: written as the flag's value ("--d-r1 0.02") or in the parenthesis ("tiny: 0.05")
             assert f"tiny: {value:g}" in head or f"`{flag} {value:g}` (tiny: on" in head, head
-    assert f"from step {tiny.g_noise_from} " in bullets["--g-noise"]
