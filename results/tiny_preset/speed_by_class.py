@@ -68,7 +68,7 @@ def measure(runs):
     data = load_training_data(configs[0], progress=False)
     return {"classes": list(data.class_names), **real_tables(configs[0]),
             "runs": [{"run": str(run), "seed": c.seed, "upsample": c.upsample, "g_noise": bool(c.g_noise),
-                      "g_noise_from": c.g_noise_from if c.g_noise else 0,
+                      "g_noise_from": c.g_noise_from if c.g_noise else 0, "g_mode_seeking": c.g_mode_seeking,
                       **generated_table(run, data)} for run, c in zip(runs, configs)]}
 
 

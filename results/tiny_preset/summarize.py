@@ -133,11 +133,13 @@ def truncation_table():
 
 
 def _run_label(run):
-    """'seed 0, bilinear-h, noise from 1200': a run of speed_by_class.json by its seed, G's upsampling
-    and its joint noise (runs recorded before the upsampling was: bilinear)."""
+    """'seed 0, bilinear-h, noise from 1200, ms 0.05': a run of speed_by_class.json by its seed, G's
+    upsampling, its joint noise and its mode-seeking weight (each shown when the run records it)."""
     label = f"seed {run['seed']}, {run.get('upsample', 'bilinear')}"
     if run["g_noise"]:
         label += ", noise" + (f" from {run['g_noise_from']}" if run.get("g_noise_from") else "")
+    if "g_mode_seeking" in run:
+        label += f", ms {run['g_mode_seeking']:g}"
     return label
 
 
