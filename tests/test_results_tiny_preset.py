@@ -148,3 +148,32 @@ def test_speeds_by_class_average_to_what_evaluate_and_noise_free_measure(shipped
     assert len(recorded["runs"]) >= 3 and recorded["classes"] == list(data.class_names)
     text = _script().speed_tables(recorded)
     assert text.count("\n") == data.num_classes + 3 + 2 + len(module.GROUPS)
+
+
+def test_joint_speeds_average_to_what_evaluate_measures(shipped, monkeypatch):
+    """joint_tremble.py's generated samples are evaluate's (their 25 joints average to its mean joint
+    speed), and every recorded run averages to the mean speed of its row in the tables."""
+    from minigan.classifier import Classifier, shipped_classifier_path
+    from minigan.evaluate import evaluate_generator
+    from minigan.train import load_generator
+
+    monkeypatch.syspath_prepend(str(HERE))  # joint_tremble.py imports summarize.py from beside it
+    spec = importlib.util.spec_from_file_location("joint_tremble", HERE / "joint_tremble.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    run, data = shipped
+    speeds = module.generated_per_joint(run, data, n_per_class=20)  # (25,)
+    result = evaluate_generator(load_generator(run), data, Classifier.load(shipped_classifier_path()),
+                                n_per_class=20)
+    assert speeds.shape == (25,) and abs(speeds.mean() - result["generated"]["motion"]["mean_mps"]) < 1e-6
+
+    recorded = json.loads((HERE / "joint_tremble.json").read_text())
+    setting = {0.05: "bhn_ms005", 0.1: "avx2_bilinear_h_jnoise"}  # today's preset, the one before
+    for entry in recorded["runs"]:
+        path, = HERE.glob(f"evaluations/*/{setting[entry['g_mode_seeking']]}_s{entry['seed']}.json")
+        evaluation = json.loads(path.read_text())
+        generated, real = (evaluation[side]["motion"]["mean_mps"] for side in ("generated", "real"))
+        assert abs(np.mean(entry["joint"]) - generated) < 1e-6, entry["run"]
+        assert abs(np.mean(recorded["real"]) - real) < 1e-6
+    assert len(_script().tremble_table(recorded).splitlines()) == 2 + len(recorded["runs"]) + len(setting)
+
