@@ -77,6 +77,10 @@ def add_training_options(parser):
     g.add_argument("--g-noise-from", type=int, metavar="STEP",
                    help="with --g-noise: G's joint noise drawn from step STEP on, held at zero before it "
                         "(0: from the start, the default outside tiny; tiny: 1200)")
+    g.add_argument("--g-noise-cap", type=float, metavar="K",
+                   help="with --g-noise: bound each joint's noise scale at K x the data's own row-to-row "
+                        "tremble of that joint and axis, smoothly (b tanh(s / b), b = K x tremble); not in "
+                        "the paper; 0: no bound, the default; tiny: 0")
     g.add_argument("--g-channels", type=_channel_list, metavar="C0,C1,C2,C3",
                    help="the input channels of G's four blocks instead of width, width/2, width/4, "
                         "width/8 (not in the paper; e.g. 160,80,16,8: wide where the maps are small); "
@@ -116,7 +120,7 @@ def config_from_args(args, preset):
         d_mbstd=args.d_mbstd, bone_weight=args.bone_weight, d_mismatch=args.d_mismatch,
         g_mode_seeking=args.g_mode_seeking, g_kinematic=args.g_kinematic, keep_every=args.keep_every,
         g_channels=args.g_channels, d_r1=args.d_r1, d_r1_every=args.d_r1_every, g_noise=args.g_noise,
-        g_noise_from=args.g_noise_from,
+        g_noise_from=args.g_noise_from, g_noise_cap=args.g_noise_cap,
     )
 
 
@@ -162,7 +166,7 @@ RESUME_CHANGES = ("epochs", "sample_every", "evaluate_every", "keep_every")
 OPTIONS = ("batch_size", "lr", "beta1", "seed", "width", "d_width", "dim_z", "generator", "upsample",
            "n_per_class", "d_projection", "ema", "g_labels", "d_mbstd", "bone_weight", "d_mismatch",
            "g_mode_seeking", "g_kinematic", "g_channels", "d_r1", "d_r1_every", "g_noise", "g_noise_from",
-           "epochs", "sample_every", "evaluate_every", "keep_every")
+           "g_noise_cap", "epochs", "sample_every", "evaluate_every", "keep_every")
 
 
 def checkpoint_bytes(config, num_classes):

@@ -2,8 +2,9 @@
 
 A trained generator carries a `Codec` as `G.codec` (set by the trainer and by `load_generator`): the
 fitted scaler, the joint order, whether sequences were centred, the image size and frame count, the
-NTU action number and name of each class index, and the training data's mean bone lengths (for the
-optional rigid decoding, `minigan.data.rigid`). A checkpoint stores it as the JSON of
+NTU action number and name of each class index, the training data's mean bone lengths (for the
+optional rigid decoding, `minigan.data.rigid`) and its row-to-row tremble per joint (the bound of an
+optional capped joint noise, `minigan.data.tremble`). A checkpoint stores it as the JSON of
 `Codec.to_info()`; `PseudoImageDataset` has the same fields, so `Codec.of(dataset)` is one line.
 
     images (N, 3, 64, 64) in [-1, 1] -> codec.decode(images) -> (N, 100, 25, 3) metres
@@ -15,6 +16,7 @@ import numpy as np
 
 from minigan.data import rigid as rigid_decoding
 from minigan.data import tssi
+from minigan.data.tremble import image_tremble
 from minigan.skeleton import BONES
 
 # The mean bone lengths come from at most this many training images, evenly spaced: the mean of a
@@ -34,6 +36,7 @@ class Codec:
     size: int = tssi.SIZE  # pseudo-images are (3, size, size)
     frames: int = tssi.FRAMES  # decoded sequences have this many time steps
     bone_lengths: np.ndarray = None  # (24,) metres, the training data's mean; None in older checkpoints
+    tremble: np.ndarray = None  # (3, 25) metres, the training data's row-to-row tremble; None in older ones
 
     def __post_init__(self):
         self.actions = np.asarray(self.actions, dtype=np.int64).reshape(-1)
@@ -44,6 +47,10 @@ class Codec:
             self.bone_lengths = np.asarray(self.bone_lengths, dtype=np.float64).reshape(-1)  # (24,)
             if self.bone_lengths.shape != (len(BONES),):
                 raise ValueError(f"Codec: expected {len(BONES)} bone lengths, got {self.bone_lengths.size}")
+        if self.tremble is not None:
+            self.tremble = np.asarray(self.tremble, dtype=np.float64)  # (3, 25)
+            if self.tremble.shape != (3, 25):
+                raise ValueError(f"Codec: expected a tremble of shape (3, 25), got {self.tremble.shape}")
 
     @classmethod
     def of(cls, dataset):
@@ -55,7 +62,9 @@ class Codec:
         codec = cls(actions=dataset.actions, class_names=dataset.class_names, scaler=dataset.scaler,
                     order=str(dataset.order), centre=bool(getattr(dataset, "centre", True)), size=int(size))
         if images is not None and images.ndim == 4 and len(images):
-            codec.bone_lengths = codec.mean_bone_lengths(_training_images(dataset))
+            train = _training_images(dataset)  # (n, 3, H, W)
+            codec.bone_lengths = codec.mean_bone_lengths(train)
+            codec.tremble = image_tremble(train, codec.scaler, codec.order)  # (3, 25)
         return codec
 
     @property
@@ -93,16 +102,18 @@ class Codec:
             "size": int(self.size),
             "frames": int(self.frames),
             **({} if self.bone_lengths is None else {"bone_lengths": [float(x) for x in self.bone_lengths]}),
+            **({} if self.tremble is None else {"tremble": self.tremble.tolist()}),
         }
 
     @classmethod
     def from_info(cls, info):
         """The inverse of `to_info`; checkpoints written before `size` and `frames` get the defaults,
-        those written before `bone_lengths` get None."""
+        those written before `bone_lengths` or `tremble` get None."""
         return cls(actions=info["actions"], class_names=info["class_names"],
                    scaler=tssi.Scaler.from_dict(info["scaler"]), order=info["order"],
                    centre=bool(info.get("centre", True)), size=int(info.get("size", tssi.SIZE)),
-                   frames=int(info.get("frames", tssi.FRAMES)), bone_lengths=info.get("bone_lengths"))
+                   frames=int(info.get("frames", tssi.FRAMES)), bone_lengths=info.get("bone_lengths"),
+                   tremble=info.get("tremble"))
 
 
 def class_of_action(actions, class_names, action):

@@ -111,7 +111,7 @@ class _ConditionalGenerator(Module):
     """
 
     def __init__(self, dim_z, num_classes, width, make_block, rng, dtype, kinematic=None, channels=None,
-                 joint_noise=False):
+                 joint_noise=False, noise_cap=0.0):
         super().__init__()
         _check_sizes(type(self).__name__, dim_z, num_classes, width)
         rng = rng_or_default(rng)
@@ -132,8 +132,12 @@ class _ConditionalGenerator(Module):
         # "data"): no parameters, so the state dict is the paper's.
         self.kinematic = KinematicOutput(kinematic) if kinematic else None
         # Sensor-like noise on the joints at a learned level, last (`joint_noise.py`; an option): its
-        # scales start at zero and draw nothing, so the other weights are the same with it or without.
-        self.joint_noise = JointNoise(dtype) if joint_noise else None
+        # scales start at zero and draw nothing, so the other weights are the same with it or without;
+        # `noise_cap` k > 0 bounds them at k times the data's tremble of each joint (no parameter more).
+        if noise_cap and not joint_noise:
+            raise ValueError(f"{type(self).__name__}: noise_cap={noise_cap} bounds a joint noise this "
+                             "generator does not have (joint_noise=False)")
+        self.joint_noise = JointNoise(dtype, cap=noise_cap) if joint_noise else None
 
     @property
     def _custom_channels(self):
@@ -155,6 +159,8 @@ class _ConditionalGenerator(Module):
             config["kinematic"] = self.kinematic.lengths
         if self.joint_noise is not None:
             config["joint_noise"] = True
+            if self.joint_noise.cap:  # only then: an uncapped generator keeps its config
+                config["noise_cap"] = self.joint_noise.cap
         return config
 
     def noise_draws(self, n, rng=None):
@@ -250,11 +256,12 @@ class Generator(_ConditionalGenerator):
     """
 
     def __init__(self, dim_z=100, num_classes=60, width=512, upsample="bilinear", *, rng=None,
-                 dtype=np.float32, kinematic=None, channels=None, joint_noise=False):
+                 dtype=np.float32, kinematic=None, channels=None, joint_noise=False, noise_cap=0.0):
         if upsample not in UPSAMPLE_MODES:
             raise ValueError(f"Generator: upsample must be one of {UPSAMPLE_MODES}, got {upsample!r}")
         block = functools.partial(upsample_block, mode=upsample)
-        super().__init__(dim_z, num_classes, width, block, rng, dtype, kinematic, channels, joint_noise)
+        super().__init__(dim_z, num_classes, width, block, rng, dtype, kinematic, channels, joint_noise,
+                         noise_cap)
         self.upsample = upsample
 
     @property
@@ -273,6 +280,6 @@ class ConvTransposeGenerator(_ConditionalGenerator):
     """
 
     def __init__(self, dim_z=100, num_classes=60, width=512, *, rng=None, dtype=np.float32, kinematic=None,
-                 channels=None, joint_noise=False):
+                 channels=None, joint_noise=False, noise_cap=0.0):
         super().__init__(dim_z, num_classes, width, deconv_block, rng, dtype, kinematic, channels,
-                         joint_noise)
+                         joint_noise, noise_cap)

@@ -46,13 +46,13 @@ class LabelledGenerator(Generator):
     """`Generator` whose every block also reads the label planes (see the module docstring)."""
 
     def __init__(self, dim_z=100, num_classes=60, width=512, upsample="bilinear", *, rng=None,
-                 dtype=np.float32, kinematic=None, channels=None, joint_noise=False):
+                 dtype=np.float32, kinematic=None, channels=None, joint_noise=False, noise_cap=0.0):
         if upsample not in UPSAMPLE_MODES:
             raise ValueError(f"LabelledGenerator: upsample must be one of {UPSAMPLE_MODES}, got {upsample!r}")
         block = functools.partial(labelled_block, mode=upsample, num_classes=int(num_classes))
         # Generator's own __init__ would build the paper's blocks: go one level up with these instead.
         _ConditionalGenerator.__init__(self, dim_z, num_classes, width, block, rng, dtype, kinematic,
-                                       channels, joint_noise)
+                                       channels, joint_noise, noise_cap)
         self.upsample = upsample
 
     def _run_blocks(self, h, labels, stop=None):

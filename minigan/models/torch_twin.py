@@ -37,9 +37,12 @@ def torch_kinematic(torch, x, a, P, AE, half_span, lengths=None):
     return (x @ a)[..., None] + (u / s) @ AE  # (N, 3, H, W)
 
 
-def torch_joint_noise(torch, x, noise, scale, E, half_span):
+def torch_joint_noise(torch, x, noise, scale, E, half_span, bound=None):
     """`joint_noise.joint_noise_forward` in torch (autograd makes its backward). Shapes: x (N, 3, H, W),
-    noise (N, 3, H, 25), scale (3, 25), E (25, W), half_span (3,) -> (N, 3, H, W)."""
+    noise (N, 3, H, 25), scale (3, 25), E (25, W), half_span (3,), bound (3, 25) or None -> (N, 3, H, W)."""
+    if bound is not None:  # bound * tanh(scale / bound), 0 where the bound is 0
+        safe = torch.where(bound > 0, bound, torch.ones_like(bound))
+        scale = torch.where(bound > 0, safe * torch.tanh(scale / safe), torch.zeros_like(scale))
     coef = scale / half_span[:, None]  # (3, 25)
     return x + (noise * coef[None, :, None, :]) @ E  # (N, 3, H, W)
 
@@ -69,7 +72,8 @@ def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", decon
     the matrices of `kinematic.kinematic_matrices` for a generator with a kinematic output (they are
     buffers outside the state dict, as minigan keeps them outside its own). `joint_noise`: the
     matrices of `joint_noise.joint_noise_matrices` for a generator with joint noise; its parameter is
-    `joint_noise.scale`, and forward takes the draws as `noise` (drawn with `torch.randn` if None).
+    `joint_noise.scale` (bounded by the buffer `noise_bound` when it has a cap), and forward takes the
+    draws as `noise` (drawn with `torch.randn` if None).
 
     Shapes: forward(z (N, dim_z), labels (N,) int64, noise (N, 3, 64, 25) or None) -> (N, 3, 64, 64)
     in [-1, 1] (a little beyond with a kinematic output or joint noise).
@@ -102,8 +106,10 @@ def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", decon
             if joint_noise is not None:  # after the blocks: the state dict's order is minigan's
                 self.joint_noise = nn.Module()
                 self.joint_noise.scale = nn.Parameter(torch.zeros(3, 25))
-                for name in ("E", "half_span"):
-                    self.register_buffer(f"noise_{name}", torch.from_numpy(np.array(joint_noise[name])),
+                for name in ("E", "half_span", "bound"):
+                    value = joint_noise.get(name)
+                    self.register_buffer(f"noise_{name}",
+                                         None if value is None else torch.from_numpy(np.array(value)),
                                          persistent=False)
             else:
                 self.joint_noise = None
@@ -118,7 +124,7 @@ def torch_generator(torch, dim_z, num_classes, width, upsample="bilinear", decon
             if noise is None:
                 noise = torch.randn(h.shape[0], 3, h.shape[2], 25, dtype=h.dtype, device=h.device)
             return torch_joint_noise(torch, h, noise, self.joint_noise.scale, self.noise_E,
-                                     self.noise_half_span)
+                                     self.noise_half_span, self.noise_bound)
 
         def _images(self, z, labels):
             y = nn.functional.one_hot(labels, num_classes).to(z.dtype)
@@ -215,7 +221,7 @@ def twins_of_config(torch, config, num_classes, data=None):
         if config.g_kinematic != "off":
             kinematic = codec_matrices(codec, config.g_kinematic, codec.size, dtype)
         if config.g_noise:
-            noise = joint_noise_matrices(codec, codec.size, dtype)
+            noise = joint_noise_matrices(codec, codec.size, dtype, config.g_noise_cap)
     G = torch_generator(torch, config.dim_z, num_classes, config.width, upsample=config.upsample,
                         deconv=config.generator == "convtranspose", labelled=config.g_labels,
                         kinematic=kinematic, channels=config.g_channels or None, joint_noise=noise)
@@ -240,7 +246,7 @@ def twin_of(torch, model):
         if model.joint_noise is not None:
             if model.codec is None:
                 raise ValueError("twin_of: the generator's joint noise needs its codec: set G.codec")
-            noise = joint_noise_matrices(model.codec, model.codec.size, model.dtype)
+            noise = joint_noise_matrices(model.codec, model.codec.size, model.dtype, model.joint_noise.cap)
         twin = torch_generator(torch, model.dim_z, model.num_classes, model.width,
                                upsample=getattr(model, "upsample", "bilinear"),
                                deconv=isinstance(model, ConvTransposeGenerator),

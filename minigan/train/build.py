@@ -16,7 +16,7 @@ def build_generator(config, num_classes, rng=None):
     kinematic = None if config.g_kinematic == "off" else config.g_kinematic
     common = dict(dim_z=config.dim_z, num_classes=num_classes, width=config.width, rng=rng,
                   dtype=np.dtype(config.dtype), kinematic=kinematic, channels=config.g_channels or None,
-                  joint_noise=config.g_noise)
+                  joint_noise=config.g_noise, noise_cap=config.g_noise_cap)
     if config.g_labels:
         return LabelledGenerator(upsample=config.upsample, **common)
     if config.generator == "upsample":

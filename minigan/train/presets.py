@@ -5,6 +5,8 @@ A `TrainConfig` holds every number a run depends on. It is saved in each checkpo
 """
 import dataclasses
 
+import numpy as np
+
 from minigan.models.generator import block_channels
 from minigan.nn.functional.resample import UPSAMPLE_MODES
 
@@ -57,6 +59,7 @@ class TrainConfig:
     # (`models/kinematic.py`); "off"
     g_noise: bool = False  # sensor-like noise on G's joints at a learned level (`models/joint_noise.py`)
     g_noise_from: int = 0  # the step from which G's joint noise is drawn (zero draws before it); 0: all
+    g_noise_cap: float = 0.0  # G's joint noise scales bounded at this x the data's tremble; 0: no bound
     g_channels: tuple = ()  # the input channels of G's four blocks, e.g. (160, 80, 16, 8); (): the halving
     keep_every: int = 0  # epochs between kept snapshot checkpoints (`snapshots.py`); 0: keep none
 
@@ -113,6 +116,12 @@ class TrainConfig:
         if self.g_noise_from and not self.g_noise:
             raise ValueError(f"TrainConfig: g_noise_from={self.g_noise_from} holds off a joint noise this "
                              "run does not have: give g_noise=True (--g-noise) too, or g_noise_from=0")
+        if not (self.g_noise_cap >= 0 and np.isfinite(self.g_noise_cap)):
+            raise ValueError(f"TrainConfig: g_noise_cap must be 0 (no bound) or positive, "
+                             f"got {self.g_noise_cap}")
+        if self.g_noise_cap and not self.g_noise:
+            raise ValueError(f"TrainConfig: g_noise_cap={self.g_noise_cap} bounds a joint noise this run "
+                             "does not have: give g_noise=True (--g-noise) too, or g_noise_cap=0")
         if not self.g_mode_seeking >= 0:
             raise ValueError(f"TrainConfig: g_mode_seeking must be 0 (off) or positive, "
                              f"got {self.g_mode_seeking}")
@@ -143,11 +152,14 @@ class TrainConfig:
 
     def replace(self, **changes):
         """A copy with `changes` applied; None values are ignored (unset command-line options).
-        Turning the joint noise off turns its hold-off off too (`g_noise_from` then means nothing), so
-        `--no-g-noise` alone works on a preset that holds its noise off; given with it, it is an error."""
+        Turning the joint noise off turns its hold-off and its cap off too (`g_noise_from` and
+        `g_noise_cap` then mean nothing), so `--no-g-noise` alone works on a preset that holds its noise
+        off or caps it; either given with it is an error."""
         changes = {k: v for k, v in changes.items() if v is not None}
         if changes.get("g_noise") is False and "g_noise_from" not in changes:
             changes["g_noise_from"] = 0
+        if changes.get("g_noise") is False and "g_noise_cap" not in changes:
+            changes["g_noise_cap"] = 0.0
         return dataclasses.replace(self, **changes)
 
 
