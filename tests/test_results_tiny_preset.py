@@ -167,13 +167,21 @@ def test_joint_speeds_average_to_what_evaluate_measures(shipped, monkeypatch):
                                 n_per_class=20)
     assert speeds.shape == (25,) and abs(speeds.mean() - result["generated"]["motion"]["mean_mps"]) < 1e-6
 
-    recorded = json.loads((HERE / "joint_tremble.json").read_text())
-    setting = {0.05: "bhn_ms005", 0.1: "avx2_bilinear_h_jnoise"}  # today's preset, the one before
-    for entry in recorded["runs"]:
-        path, = HERE.glob(f"evaluations/*/{setting[entry['g_mode_seeking']]}_s{entry['seed']}.json")
-        evaluation = json.loads(path.read_text())
-        generated, real = (evaluation[side]["motion"]["mean_mps"] for side in ("generated", "real"))
-        assert abs(np.mean(entry["joint"]) - generated) < 1e-6, entry["run"]
-        assert abs(np.mean(recorded["real"]) - real) < 1e-6
-    assert len(_script().tremble_table(recorded).splitlines()) == 2 + len(recorded["runs"]) + len(setting)
+    # (mode-seeking weight, noise cap) -> setting, per file: today's preset and the one before (on the
+    # AVX2 machine); today's preset and its caps (on the AVX-512 machine)
+    files = {"joint_tremble.json": {(0.05, 0): "bhn_ms005", (0.1, 0): "avx2_bilinear_h_jnoise"},
+             "joint_tremble_cap.json": {(0.05, 0): "x512_preset", (0.05, 1): "x512_cap1",
+                                        (0.05, 2): "x512_cap2"}}
+    for name, setting in files.items():
+        recorded = json.loads((HERE / name).read_text())
+        seen = set()
+        for entry in recorded["runs"]:
+            key = (entry["g_mode_seeking"], entry.get("g_noise_cap", 0))
+            seen.add(key)
+            path, = HERE.glob(f"evaluations/*/{setting[key]}_s{entry['seed']}.json")
+            evaluation = json.loads(path.read_text())
+            generated, real = (evaluation[side]["motion"]["mean_mps"] for side in ("generated", "real"))
+            assert abs(np.mean(entry["joint"]) - generated) < 1e-6, entry["run"]
+            assert abs(np.mean(recorded["real"]) - real) < 1e-6
+        assert len(_script().tremble_table(recorded).splitlines()) == 2 + len(recorded["runs"]) + len(seen)
 

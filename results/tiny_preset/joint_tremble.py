@@ -1,6 +1,7 @@
 """Which joint of a generator moves fastest against the data: per-joint mean speed, over the real one.
 
     python results/tiny_preset/joint_tremble.py RUN [RUN ...]   # rewrites joint_tremble.json beside this file
+    python results/tiny_preset/joint_tremble.py --out NAME.json RUN [RUN ...]   # another group of runs
 
 The issue's speed target is a mean over all 25 joints; a learned joint noise (`--g-noise`) whose
 scale runs away on one joint leaves that mean in its target and makes the joint tremble. Each RUN
@@ -44,18 +45,21 @@ def measure(runs):
     out = {"joints": list(JOINT_NAMES), "real": real.tolist(), "runs": []}
     for run, c in zip(runs, configs):
         out["runs"].append({"run": str(run), "seed": c.seed, "g_mode_seeking": c.g_mode_seeking,
-                            "joint": generated_per_joint(run, data).tolist()})
+                            "g_noise_cap": c.g_noise_cap, "joint": generated_per_joint(run, data).tolist()})
     return out
 
 
-def main(runs):
-    if not runs:
+def main(args):
+    name = "joint_tremble.json"
+    if args[:1] == ["--out"] and len(args) > 1:
+        name, args = args[1], args[2:]
+    if not args or args[0].startswith("-") or not name.endswith(".json") or "/" in name:
         sys.exit(__doc__)
-    result = measure(runs)
-    (HERE / "joint_tremble.json").write_text(json.dumps(result, indent=1) + "\n")
+    result = measure(args)
+    (HERE / name).write_text(json.dumps(result, indent=1) + "\n")
     from summarize import tremble_table  # beside this file
     print(tremble_table(result))
-    print(f"wrote {HERE / 'joint_tremble.json'}")
+    print(f"wrote {HERE / name}")
 
 
 if __name__ == "__main__":

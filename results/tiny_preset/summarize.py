@@ -5,6 +5,7 @@
     python results/tiny_preset/truncation.py RUN ...   # rewrites truncation.json (truncated latent codes)
     python results/tiny_preset/speed_by_class.py RUN ...  # rewrites speed_by_class.json (slow classes)
     python results/tiny_preset/joint_tremble.py RUN ...   # rewrites joint_tremble.json (fastest joints)
+    python results/tiny_preset/joint_tremble.py --out joint_tremble_cap.json RUN ...   # the capped runs
     python results/tiny_preset/summarize.py            # rewrites README.md and truncation.png here
 
 Each `evaluations/FOLDER/SETTING_sSEED.json` is the `evaluation.json` that
@@ -64,9 +65,9 @@ def table(settings, runs):
     return "\n".join(lines)
 
 
-GROUPS = ("final", "next", "r1", "upsample", "jointnoise", "width", "channels", "avx2", "kinematic", "round2",
-          "outnoise", "before", "mismatch", "combinations", "seeking", "balance", "settings", "levers",
-          "screening")
+GROUPS = ("final", "cap", "next", "r1", "upsample", "jointnoise", "width", "channels", "avx2", "kinematic",
+          "round2", "outnoise", "before", "mismatch", "combinations", "seeking", "balance", "settings",
+          "levers", "screening")
 
 
 def tables():
@@ -83,6 +84,7 @@ def tables():
     out["truncation"] = truncation_table()
     out["speed_by_class"] = speed_tables(json.loads((HERE / "speed_by_class.json").read_text()))
     out["joint_tremble"] = tremble_table(json.loads((HERE / "joint_tremble.json").read_text()))
+    out["cap_tremble"] = tremble_table(json.loads((HERE / "joint_tremble_cap.json").read_text()))
     return out
 
 
@@ -147,23 +149,27 @@ def _run_label(run):
 
 
 def tremble_table(result):
-    """`joint_tremble.json` (written by `joint_tremble.py`) as a markdown table: a row per run, its
-    fastest joint against the real data's speed of that joint, and how many joints move at more
-    than twice the real speed; then a row per mode-seeking weight over its runs."""
+    """`joint_tremble.json` (or another file `joint_tremble.py --out` wrote) as a markdown table: a row
+    per run, its fastest joint against the real data's speed of that joint, and how many joints move
+    at more than twice the real speed; then a row per setting (mode-seeking weight, noise cap) over
+    its runs. Runs recorded before the cap existed had none (0)."""
     real = np.array(result["real"])  # (25,)
-    lines = ["| run | seed | mode seeking | fastest joint (over the real) | its speed (m/s) | real's (m/s) "
-             "| ratio | joints above 2x |", "|---|---|---|---|---|---|---|---|"]
-    by_weight = {}
+    lines = ["| run | seed | mode seeking | noise cap | fastest joint (over the real) | its speed (m/s) "
+             "| real's (m/s) | ratio | joints above 2x |", "|---|---|---|---|---|---|---|---|---|"]
+    by_setting = {}
     for run in result["runs"]:
         ratio = np.array(run["joint"]) / real  # (25,)
         j = int(np.argmax(ratio))
-        by_weight.setdefault(run["g_mode_seeking"], []).append(ratio)
-        lines.append(f"| `{run['run']}` | {run['seed']} | {run['g_mode_seeking']:g} | {result['joints'][j]} "
-                     f"| {run['joint'][j]:.3g} | {real[j]:.3g} | {ratio[j]:.2f} | {int((ratio > 2).sum())} |")
-    for weight, ratios in by_weight.items():
+        cap = run.get("g_noise_cap", 0.0)
+        by_setting.setdefault((run["g_mode_seeking"], cap), []).append(ratio)
+        lines.append(f"| `{run['run']}` | {run['seed']} | {run['g_mode_seeking']:g} | {cap:g} "
+                     f"| {result['joints'][j]} | {run['joint'][j]:.3g} | {real[j]:.3g} | {ratio[j]:.2f} "
+                     f"| {int((ratio > 2).sum())} |")
+    for (weight, cap), ratios in by_setting.items():
         worst = np.max(ratios, axis=1)  # (runs,)
-        lines.append(f"| **mode seeking {weight:g}, {len(ratios)} runs** | | | median of the worst ratios "
-                     f"| | | **{np.median(worst):.2f}** | **{int((worst > 2).sum())} runs with one** |")
+        lines.append(f"| **mode seeking {weight:g}, cap {cap:g}, {len(ratios)} runs** | | | | median of the "
+                     f"worst ratios | | | **{np.median(worst):.2f}** "
+                     f"| **{int((worst > 2).sum())} runs with one** |")
     return "\n".join(lines)
 
 
