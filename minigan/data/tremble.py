@@ -24,7 +24,8 @@ _WHITE_GAIN = np.sqrt(1.5)  # the std of r for unit white noise on every row
 def row_tremble(seqs):
     """The tremble of sequences decoded one frame per row: (N, H, 25, 3) metres -> (3, 25) metres.
 
-    The sums are in float64 and per joint (a (N, H-2, 25, 3) temporary of the sequences' size)."""
+    The std is taken in float64, one per axis and joint, over a (N, H-2, 25, 3) temporary of the
+    sequences' size."""
     seqs = np.asarray(seqs)
     if seqs.ndim != 4 or seqs.shape[2:] != (25, 3) or seqs.shape[1] < 3:
         raise ValueError(f"row_tremble: expected sequences of shape (N, H, 25, 3) with H >= 3, "
