@@ -31,12 +31,14 @@ def preset_classes(preset):
 
 
 def _codec(num_classes):
-    """A codec of the scale of the data: coordinates in [-1, 1] m, every bone 10 cm."""
+    """A codec of the scale of the data: coordinates in [-1, 1] m, every bone 10 cm, every joint's tremble
+    5 mm (the bound of tiny's capped joint noise)."""
     from minigan.data.codec import Codec
     from minigan.data.tssi import Scaler
 
     return Codec(actions=np.arange(1, num_classes + 1), class_names=[f"A{a}" for a in range(num_classes)],
-                 scaler=Scaler([-1.0] * 3, [1.0] * 3), bone_lengths=np.full(24, 0.1))
+                 scaler=Scaler([-1.0] * 3, [1.0] * 3), bone_lengths=np.full(24, 0.1),
+                 tremble=np.full((3, 25), 0.005))
 
 
 def bench_preset(torch, name, repeats, batch=64, num_classes=60, **overrides):

@@ -40,11 +40,12 @@ def rng():
 
 @pytest.fixture
 def codec():
-    """A small made-up codec (a scaler of unequal axes, bone lengths of 2-40 cm) for the generator's
-    output layers (`test_kinematic.py`, `test_joint_noise.py`)."""
+    """A small made-up codec (a scaler of unequal axes, bone lengths of 2-40 cm, a tremble of 1-10 mm
+    per axis and joint) for the generator's output layers (`test_kinematic.py`, `test_joint_noise.py`)."""
     from minigan.data import tssi
     from minigan.data.codec import Codec
 
     scaler = tssi.Scaler(data_min=[-0.9, -1.1, -0.5], data_max=[0.8, 0.9, 0.7])
     lengths = np.random.default_rng(7).uniform(0.02, 0.4, 24)  # metres
-    return Codec(actions=[1, 2], class_names=["a", "b"], scaler=scaler, bone_lengths=lengths)
+    tremble = np.random.default_rng(8).uniform(0.001, 0.01, (3, 25))  # metres
+    return Codec(actions=[1, 2], class_names=["a", "b"], scaler=scaler, bone_lengths=lengths, tremble=tremble)

@@ -6,7 +6,7 @@ from minigan.train.presets import TrainConfig, get_preset
 # What makes the tiny preset other than the paper's model without being an option: its sizes.
 SIZES = {"preset", "dim_z", "width", "d_width", "batch_size", "lr", "epochs", "n_per_class", "sample_every"}
 BEYOND_THE_PAPER = {"d_projection", "ema", "g_labels", "d_mismatch", "g_mode_seeking", "g_kinematic", "d_r1",
-                    "upsample", "g_noise", "g_noise_from"}
+                    "upsample", "g_noise", "g_noise_from", "g_noise_cap"}
 
 
 def tiny_options():

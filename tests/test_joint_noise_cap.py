@@ -102,7 +102,7 @@ def test_the_module_bounds_its_scale_and_needs_the_datas_tremble(trembling, code
     np.testing.assert_allclose(layer(x, trembling, noise), plain(x, trembling, noise), rtol=1e-12, atol=1e-12)
     assert "cap=2" in repr(layer) and "cap" not in repr(plain)
     with pytest.raises(ValueError, match=r"a cap of 2.0 needs the data's tremble \(codec.tremble\)"):
-        layer(x, codec)  # the made-up codec without one
+        layer(x, dataclasses.replace(codec, tremble=None))  # a codec without one, as older checkpoints
     with pytest.raises(ValueError, match="cap must be 0 .no bound. or a positive multiple"):
         JointNoise(np.float64, cap=-1.0)
 
@@ -162,10 +162,11 @@ def test_a_cap_without_noise_or_below_zero_is_refused(changes, message):
         get_preset("paper", **{"g_noise": True, **changes})
 
 
-def test_the_presets_leave_it_off_and_turning_the_noise_off_turns_it_off():
-    assert get_preset("paper").g_noise_cap == 0 and get_preset("tiny").g_noise_cap == 0
-    capped = get_preset("tiny", g_noise_cap=2.0)
+def test_the_paper_leaves_it_off_tiny_bounds_at_2_and_turning_the_noise_off_turns_it_off():
+    assert get_preset("paper").g_noise_cap == 0 and get_preset("tiny").g_noise_cap == 2.0
+    capped = get_preset("tiny")
     assert capped.replace(g_noise=False).g_noise_cap == 0 and capped.replace(g_noise=None).g_noise_cap == 2.0
+    assert capped.replace(g_noise_cap=0).g_noise_cap == 0 and capped.replace(g_noise_cap=0).g_noise
 
 
 @pytest.fixture(scope="module")

@@ -167,8 +167,9 @@ def test_joint_speeds_average_to_what_evaluate_measures(shipped, monkeypatch):
                                 n_per_class=20)
     assert speeds.shape == (25,) and abs(speeds.mean() - result["generated"]["motion"]["mean_mps"]) < 1e-6
 
-    # (mode-seeking weight, noise cap) -> setting, per file: today's preset and the one before (on the
-    # AVX2 machine); today's preset and its caps (on the AVX-512 machine)
+    # (mode-seeking weight, noise cap) -> setting, per file: the preset before and the one before it
+    # (on the AVX2 machine); the preset before, a cap of 1 and today's preset, a cap of 2 (on the
+    # AVX-512 machine)
     files = {"joint_tremble.json": {(0.05, 0): "bhn_ms005", (0.1, 0): "avx2_bilinear_h_jnoise"},
              "joint_tremble_cap.json": {(0.05, 0): "x512_preset", (0.05, 1): "x512_cap1",
                                         (0.05, 2): "x512_cap2"}}

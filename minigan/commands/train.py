@@ -73,14 +73,15 @@ def add_training_options(parser):
     g.add_argument("--g-noise", action=argparse.BooleanOptionalAction, default=None,
                    help="add sensor-like noise to G's joints, one learned scale per joint and axis from "
                         "zero (StyleGAN's noise inputs; not in the paper; paper: off; tiny: on, from step "
-                        "1200; --no-g-noise turns it and its hold-off off)")
+                        "1200, bounded at 2x the data's tremble; --no-g-noise turns it, its hold-off and "
+                        "its bound off)")
     g.add_argument("--g-noise-from", type=int, metavar="STEP",
                    help="with --g-noise: G's joint noise drawn from step STEP on, held at zero before it "
                         "(0: from the start, the default outside tiny; tiny: 1200)")
     g.add_argument("--g-noise-cap", type=float, metavar="K",
                    help="with --g-noise: bound each joint's noise scale at K x the data's own row-to-row "
-                        "tremble of that joint and axis, smoothly (b tanh(s / b), b = K x tremble); not in "
-                        "the paper; 0: no bound, the default; tiny: 0")
+                        "tremble of that joint and axis, smoothly (b tanh(s / b), b = K x tremble; not in "
+                        "the paper; 0: no bound, the default outside tiny; tiny: 2)")
     g.add_argument("--g-channels", type=_channel_list, metavar="C0,C1,C2,C3",
                    help="the input channels of G's four blocks instead of width, width/2, width/4, "
                         "width/8 (not in the paper; e.g. 160,80,16,8: wide where the maps are small); "

@@ -207,7 +207,7 @@ PRESETS = {
     "tiny": TrainConfig(preset="tiny", dim_z=32, width=96, d_width=8, batch_size=32, lr=5e-4, epochs=32,
                         n_per_class=200, sample_every=4, d_projection=True, ema=0.99, g_labels=True,
                         d_mismatch=1.0, g_mode_seeking=0.05, g_kinematic="data", d_r1=0.02,
-                        upsample="bilinear-h", g_noise=True, g_noise_from=1200),
+                        upsample="bilinear-h", g_noise=True, g_noise_from=1200, g_noise_cap=2.0),
 }
 
 

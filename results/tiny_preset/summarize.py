@@ -65,7 +65,7 @@ def table(settings, runs):
     return "\n".join(lines)
 
 
-GROUPS = ("final", "cap", "next", "r1", "upsample", "jointnoise", "width", "channels", "avx2", "kinematic",
+GROUPS = ("final", "cap", "halved", "next", "r1", "upsample", "jointnoise", "width", "channels", "avx2", "kinematic",
           "round2", "outnoise", "before", "mismatch", "combinations", "seeking", "balance", "settings",
           "levers", "screening")
 
