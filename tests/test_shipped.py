@@ -79,9 +79,9 @@ def test_shipped_generator_is_small_and_its_samples_are_recognised():
     assert G.kinematic is not None and np.all(np.isfinite(images)) and np.abs(images).max() <= 1.1
     motions = sampling.sample(G, labels[:3], seed=0)  # (3, 100, 25, 3)
     assert motions.shape == (3, 100, 25, 3) and np.all(np.isfinite(motions))
-    # data_samples/README.md records 0.962 of 250 samples per class recognised (0.97 of these 20 per
+    # data_samples/README.md records 0.967 of 250 samples per class recognised (0.97 of these 20 per
     # class: 194 of 200, fourteen above the bar; a rounding of another CPU can flip the closest calls,
-    # one sample each); the preset before's seed 0 recognised 0.924, an untrained G about chance (0.1).
+    # one sample each); the preset before's seed 0 recognised 0.962, an untrained G about chance (0.1).
     seen = classifier.adapt(images, G.codec.scaler)  # on the classifier's own scale
     predicted = np.argmax(classifier.logits(seen)[:, rows], axis=1)  # (20 C,)
     accuracy = float(np.mean(predicted == labels))

@@ -201,6 +201,15 @@ PRESETS = {
     # variety (multimodality 6.35 against 6.88, the real data's 5.87; results/tiny_preset/, "The
     # preset as shipped"). On the preset of batch 64 and on that of width 96 without R1, 0.05 was no
     # better than 0.1.
+    # G's joint noise is bounded, for each joint and axis, at twice the data's own row-to-row tremble
+    # (`g_noise_cap`, `data/tremble.py`): unbounded, one joint's learned scale ran away on many seeds
+    # (seed 6's head trembling at 6x the data's speed of that joint, the shipped seed 0's foot at 2.9x).
+    # Over seeds 0-19 on an Intel Xeon (results/tiny_preset/, "The preset as shipped"): every target on
+    # all twenty, no joint over 1.65x the data's speed of it, accuracy 0.947 +- 0.018 (the lowest
+    # 0.919); the preset before, rerun there on seven of the seeds, moved a joint at over 2x on three
+    # (up to 6.0x) and missed the speed target on one, at 0.941 +- 0.024 against 0.947 +- 0.022 on
+    # those seven. A bound at 1x held the joints too, but drew the mean speed to within 4% of the
+    # target's floor. It costs nothing measurable (a tanh of 75 scales).
     # A sample grid every 4 epochs (and the last): each cost ~1.5 s (the averaged G's batch
     # statistics, then the drawing; the statistics' passes now stop at G's last batch norm, a third
     # less), and every 2 epochs they were a tenth of the demo's time. Grids change no result.

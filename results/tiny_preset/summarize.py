@@ -65,9 +65,9 @@ def table(settings, runs):
     return "\n".join(lines)
 
 
-GROUPS = ("final", "cap", "halved", "next", "r1", "upsample", "jointnoise", "width", "channels", "avx2", "kinematic",
-          "round2", "outnoise", "before", "mismatch", "combinations", "seeking", "balance", "settings",
-          "levers", "screening")
+GROUPS = ("final", "cap", "halved", "next", "r1", "upsample", "jointnoise", "width", "channels", "avx2",
+          "kinematic", "round2", "outnoise", "before", "mismatch", "combinations", "seeking", "balance",
+          "settings", "levers", "screening")
 
 
 def tables():
