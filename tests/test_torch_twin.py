@@ -8,7 +8,7 @@ from minigan.models.torch_twin import require_torch, twins_of_config
 from minigan.train import build_models, get_preset
 
 CODEC = Codec(actions=[1, 2, 3, 4, 5], class_names=list("abcde"), scaler=Scaler([-1] * 3, [1] * 3),
-              bone_lengths=np.full(24, 0.1))
+              bone_lengths=np.full(24, 0.1), tremble=np.full((3, 25), 0.005))  # tiny bounds G's noise by it
 
 VARIANTS = {
     "tiny": dict(name="tiny", width=16, d_width=4, dim_z=8),
