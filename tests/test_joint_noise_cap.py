@@ -166,7 +166,8 @@ def test_the_paper_leaves_it_off_tiny_bounds_at_2_and_turning_the_noise_off_turn
     assert get_preset("paper").g_noise_cap == 0 and get_preset("tiny").g_noise_cap == 2.0
     capped = get_preset("tiny")
     assert capped.replace(g_noise=False).g_noise_cap == 0 and capped.replace(g_noise=None).g_noise_cap == 2.0
-    assert capped.replace(g_noise_cap=0).g_noise_cap == 0 and capped.replace(g_noise_cap=0).g_noise
+    uncapped = capped.replace(g_noise_cap=0)
+    assert uncapped.g_noise_cap == 0 and uncapped.g_noise  # the bound off, the noise still on
 
 
 @pytest.fixture(scope="module")
