@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import minigan.nn.functional._conv_grid as conv_grid
+import minigan.nn.functional._conv_samples_last as samples_last
 from minigan.nn import Conv2d, ConvTranspose2d, gradcheck, rel_error
 from minigan.nn.functional.conv import (
     conv2d_backward,
@@ -325,3 +326,101 @@ def test_backward_with_or_without_the_weight_gradient_gives_the_same_bits(rng, m
     dx, dw, _ = conv2d_backward(dout, cache)
     np.testing.assert_array_equal(conv2d_backward(dout, cache, weight_grad=False)[0], dx)
     np.testing.assert_array_equal(conv2d_backward(dout, cache, input_grad=False)[1], dw)
+
+
+# -- the small-map path (`_conv_samples_last.py`) and the tap-wise kernel transforms ------------
+
+CONV_ONLY = [(Conv2d, c) for c in CONV_CASES] + [
+    (Conv2d, ((2, 4, 6, 6), 3, 3, 1, 0, False)),  # G's blocks: a reflection-padded input, padding 0
+    (Conv2d, ((2, 3, 6, 8), 4, 4, 2, 0, True)),  # stride 2 without padding: four phases fill the grid
+]
+CONV_ONLY_IDS = [f"{c[0]}-o{c[1]}-k{c[2]}-s{c[3]}-p{c[4]}-b{int(c[5])}" for _, c in CONV_ONLY]
+
+
+@pytest.fixture
+def small_maps(monkeypatch):
+    """Every Conv2d through the small-map path, whatever its size; returns the module."""
+    monkeypatch.setattr(samples_last, "MIN_BORDER", 0.0)
+    monkeypatch.setattr(samples_last, "MIN_MULTIPLY_ADDS", 0.0)
+    taken = []
+    real = samples_last.forward
+    monkeypatch.setattr(samples_last, "forward", lambda *a: (taken.append(1), real(*a))[1])
+    yield taken
+    assert taken, "no convolution took the small-map path"
+
+
+@pytest.mark.parametrize("cls, case", CONV_ONLY, ids=CONV_ONLY_IDS)
+def test_small_maps_match_torch(cls, case, rng, torch, small_maps):
+    test_matches_torch_float64(cls, case, rng, torch)
+    test_matches_torch_float32(cls, case, rng, torch)
+
+
+@pytest.mark.parametrize("cls, case", CONV_ONLY, ids=CONV_ONLY_IDS)
+def test_small_maps_gradcheck_and_naive(cls, case, rng, small_maps):
+    test_gradcheck(cls, case, rng)
+    test_conv2d_fast_equals_naive(case, rng)
+
+
+@pytest.mark.parametrize("cls, case", CONV_ONLY, ids=CONV_ONLY_IDS)
+def test_small_maps_row_chunks_and_unzeroed_buffers(cls, case, rng, torch, small_maps, monkeypatch):
+    # One output row per product (every chunk boundary crossed), and the buffers made with `_empty`
+    # filled with NaN: a position read before it is written would reach the output or a gradient.
+    monkeypatch.setattr(samples_last, "_COLS_BYTES", 1)
+    monkeypatch.setattr(samples_last, "_empty", lambda shape, dtype: np.full(shape, np.nan, dtype=dtype))
+    test_matches_torch_float64(cls, case, rng, torch)
+
+
+def test_small_maps_skip_the_gradients_not_asked_for(rng, small_maps):
+    for case in [((2, 3, 7, 6), 5, 3, 1, 1), ((2, 6, 8, 7), 3, 4, 2, 1)]:
+        test_backward_skips_the_gradients_not_asked_for(rng, case)
+    x = rng.standard_normal((8, 16, 8, 8)).astype(np.float32)  # float32: the same bits either way
+    out, cache = conv2d_forward(x, rng.standard_normal((32, 16, 4, 4)).astype(np.float32), None, 2, 1)
+    dout = rng.standard_normal(out.shape).astype(np.float32)
+    dx, dw, _ = conv2d_backward(dout, cache)
+    np.testing.assert_array_equal(conv2d_backward(dout, cache, weight_grad=False)[0], dx)
+    np.testing.assert_array_equal(conv2d_backward(dout, cache, input_grad=False)[1], dw)
+
+
+def test_small_maps_serve_the_paper_model_and_nothing_of_tiny():
+    # Where it pays (measured, the bounds' comment): G's first block and D's last, on 8x8 and 4x4
+    # maps at batch 64. The tiny preset's convolutions stay on the grid, so its runs (the results
+    # tables, the shipped generator) train to the bits they were measured with.
+    from minigan.nn.functional._conv_grid import make_grid
+
+    def takes(x_shape, out_channels, kernel, stride, padding):
+        return samples_last.suits(make_grid(x_shape, (kernel, kernel), (stride,) * 2, (padding,) * 2),
+                                  out_channels)
+
+    assert takes((64, 512, 10, 10), 256, 3, 1, 0) and takes((64, 256, 8, 8), 512, 4, 2, 1)
+    assert not takes((64, 256, 18, 18), 128, 3, 1, 0)  # G's second block: border 1.27x, slower here
+    assert not takes((64, 128, 16, 16), 256, 4, 2, 1)  # D's 8x8 block: the same
+    assert not takes((64, 160, 1, 1), 8192, 1, 1, 0)  # G's projection: no border at all
+    tiny = [((32, 96, 10, 10), 48, 3, 1, 0), ((32, 48, 18, 18), 24, 3, 1, 0), ((32, 24, 34, 34), 12, 3, 1, 0),
+            ((32, 12, 66, 66), 3, 3, 1, 0), ((32, 3, 64, 64), 8, 4, 2, 1), ((32, 8, 32, 32), 16, 4, 2, 1),
+            ((32, 16, 16, 16), 32, 4, 2, 1), ((32, 32, 8, 8), 64, 4, 2, 1), ((32, 64, 4, 4), 1, 4, 1, 0)]
+    assert not any(takes(*case) for case in tiny)
+
+
+@pytest.mark.parametrize("cls, case", ALL_CASES, ids=IDS)
+def test_tapwise_kernel_transforms_match_torch(cls, case, rng, torch, monkeypatch):
+    # Large weights go to and from the grid tap by tap in blocks of output channels; at 0 bytes
+    # every weight of the cases above does, so both versions are checked on the same cases.
+    monkeypatch.setattr(conv_grid, "_TAPWISE_BYTES", 0)
+    test_matches_torch_float64(cls, case, rng, torch)
+
+
+def test_tapwise_kernel_transforms_equal_the_one_transpose(rng, monkeypatch):
+    for w_shape, stride in [((12, 5, 4, 4), 2), ((7, 3, 3, 2), (2, 3)), ((6, 4, 5, 3), 3), ((5, 4, 3, 3), 1)]:
+        g = conv_grid.make_grid((2, w_shape[1], 11, 13), w_shape[2:], _pair_of(stride), (1, 1))
+        w = rng.standard_normal(w_shape)
+        kernels = conv_grid.kernel_to_grid(w, g)
+        dkernels = rng.standard_normal(kernels.shape)
+        dw = conv_grid.kernel_from_grid(dkernels, g)
+        monkeypatch.setattr(conv_grid, "_TAPWISE_BYTES", 0)
+        np.testing.assert_array_equal(conv_grid.kernel_to_grid(w, g), kernels)
+        np.testing.assert_array_equal(conv_grid.kernel_from_grid(dkernels, g), dw)
+        monkeypatch.undo()
+
+
+def _pair_of(v):
+    return v if isinstance(v, tuple) else (v, v)

@@ -173,16 +173,43 @@ def output_to_grid(dout, g):
     return flat
 
 
+# Weights above this go tap by tap in blocks of output channels: the one-transpose version touched
+# a cache line per element (the taps of a (F, C, 4, 4) weight are 64 bytes apart) and took 17-25 ms
+# for D's last Conv2d(256, 512, 4, 2, 1), the blocked one 6 ms (measured, AVX-512, 2 threads).
+# Small weights keep the one transpose: 16 slice copies would cost more than the work.
+_TAPWISE_BYTES = 1 << 18
+
+
+def _tap_phases(g):
+    """For each tap (kh, kw) of the kernel: its phase-kernel offset (p, q) and phase (a, b)."""
+    (kH, kW), (sh, sw) = g.kernel, g.stride
+    return [(kh, kw, kh // sh, kw // sw, kh % sh, kw % sw) for kh in range(kH) for kw in range(kW)]
+
+
 def kernel_to_grid(w, g):
-    """(F, C, kH, kW) -> kernels (K, F, Cg): W_k for each of the K phase-kernel offsets."""
+    """(F, C, kH, kW) -> kernels (K, F, Cg): W_k for each of the K phase-kernel offsets.
+
+    kernels[p*kWs + q, f, (c*sh + a)*sw + b] = w[f, c, p*sh + a, q*sw + b], zero past the kernel.
+    """
     F, C, kH, kW = w.shape
     sh, sw = g.stride
     kHs, kWs = -(-kH // sh), -(-kW // sw)
-    wp = np.zeros((F, C, kHs * sh, kWs * sw), dtype=w.dtype)
-    wp[:, :, :kH, :kW] = w  # zero taps where s does not divide k
-    wp = wp.reshape(F, C, kHs, sh, kWs, sw).transpose(0, 1, 3, 5, 2, 4)  # (F, C, sh, sw, kHs, kWs)
-    wp = wp.reshape(F, C * sh * sw, kHs * kWs)  # (F, Cg, K)
-    return np.ascontiguousarray(wp.transpose(2, 0, 1))  # (K, F, Cg)
+    if w.nbytes < _TAPWISE_BYTES:
+        wp = np.zeros((F, C, kHs * sh, kWs * sw), dtype=w.dtype)
+        wp[:, :, :kH, :kW] = w  # zero taps where s does not divide k
+        wp = wp.reshape(F, C, kHs, sh, kWs, sw).transpose(0, 1, 3, 5, 2, 4)  # (F, C, sh, sw, kHs, kWs)
+        wp = wp.reshape(F, C * sh * sw, kHs * kWs)  # (F, Cg, K)
+        return np.ascontiguousarray(wp.transpose(2, 0, 1))  # (K, F, Cg)
+    alloc = np.zeros if (kH % sh or kW % sw) else _empty  # zero taps where s does not divide k
+    out = alloc((kHs, kWs, F, C, sh, sw), dtype=w.dtype)
+    taps = _tap_phases(g)
+
+    def block(f0, f1):  # a block of output channels stays in cache while its taps are copied
+        for kh, kw, p, q, a, b in taps:
+            out[p, q, f0:f1, :, a, b] = w[f0:f1, :, kh, kw]  # (f, C)
+
+    over_samples(block, w, block_bytes=_TAPWISE_BYTES)
+    return out.reshape(kHs * kWs, F, C * sh * sw)
 
 
 def kernel_from_grid(kernels, g):
@@ -190,9 +217,20 @@ def kernel_from_grid(kernels, g):
     C, (kH, kW), (sh, sw) = g.x_shape[1], g.kernel, g.stride
     kHs, kWs = -(-kH // sh), -(-kW // sw)
     F = kernels.shape[1]
-    wp = kernels.transpose(1, 2, 0).reshape(F, C, sh, sw, kHs, kWs)  # (F, C, sh, sw, kHs, kWs)
-    wp = wp.transpose(0, 1, 4, 2, 5, 3).reshape(F, C, kHs * sh, kWs * sw)  # (F, C, kHs*sh, kWs*sw)
-    return np.ascontiguousarray(wp[:, :, :kH, :kW])
+    if kernels.nbytes < _TAPWISE_BYTES:
+        wp = kernels.transpose(1, 2, 0).reshape(F, C, sh, sw, kHs, kWs)  # (F, C, sh, sw, kHs, kWs)
+        wp = wp.transpose(0, 1, 4, 2, 5, 3).reshape(F, C, kHs * sh, kWs * sw)  # (F, C, kHs*sh, kWs*sw)
+        return np.ascontiguousarray(wp[:, :, :kH, :kW])
+    src = kernels.reshape(kHs, kWs, F, C, sh, sw)
+    w = _empty((F, C, kH, kW), dtype=kernels.dtype)
+    taps = _tap_phases(g)
+
+    def block(f0, f1):
+        for kh, kw, p, q, a, b in taps:
+            w[f0:f1, :, kh, kw] = src[p, q, f0:f1, :, a, b]  # (f, C)
+
+    over_samples(block, w, block_bytes=_TAPWISE_BYTES)
+    return w
 
 
 # -- the stride-1 convolution on grids, in column chunks ---------------------------------------

@@ -5,6 +5,8 @@ The convolution is written three times, each version tested against the one befo
 1. `conv_naive.py`: loops over output pixels, the definition read line by line (forward and backward).
 2. `conv_im2col.py`: im2col / col2im with explicit index arithmetic, on one screen.
 3. `_conv_grid.py`: the same im2col on a flattened padded grid, fast; its docstring explains how.
+   On small maps with heavy products, `_conv_samples_last.py` instead: the valid windows only,
+   the batch innermost (the grid's border is then most of the work).
 
 This file checks the arguments and wires the grid functions together. ConvTranspose2d's forward is
 Conv2d's input gradient and its backward is Conv2d's forward plus its weight gradient, so both
@@ -24,6 +26,7 @@ from ._conv_grid import (
     output_to_grid,
 )
 from ._util import _pair
+from . import _conv_samples_last as samples_last
 
 
 def _check_conv(func, x_shape, w_shape, stride, padding):
@@ -65,6 +68,10 @@ def conv2d_forward(x, weight, bias, stride, padding):
     stride, padding = _check_conv("conv2d_forward", x.shape, weight.shape, stride, padding)
     g = make_grid(x.shape, weight.shape[2:], stride, padding)
     kernels = kernel_to_grid(weight, g)  # (K, F, C*sh*sw)
+    if samples_last.suits(g, weight.shape[0]):  # small maps: the valid windows only
+        grid = samples_last.input_to_grid(x, g)  # (C*sh*sw, Hs, Ws, N)
+        out = samples_last.output_from_rows(samples_last.forward(grid, kernels, g), g)  # (N, F, H', W')
+        return _add_bias(out, bias), (g, kernels, grid, bias is not None)
     x_flat = input_to_grid(x, g)  # (C*sh*sw, margin + L + margin)
     out = _add_bias(output_from_grid(grid_forward(x_flat, kernels, g), g), bias)  # (N, F, H', W')
     return out, (g, kernels, x_flat, bias is not None)
@@ -80,9 +87,14 @@ def conv2d_backward(dout, cache, input_grad=True, weight_grad=True):
         dout (N, F, H', W') -> dx (N, C, H, W), dweight (F, C, kH, kW), dbias (F,)
     """
     g, kernels, x_flat, has_bias = cache
-    dy_flat = output_to_grid(dout, g)  # (F, margin + L + margin)
-    dx_flat, dkernels = grid_backward(x_flat, dy_flat, kernels, g, input_grad, weight_grad)
-    dx = input_from_grid(dx_flat, g) if input_grad else None  # (N, C, H, W)
+    if x_flat.ndim == 4:  # the forward took the small-map path: x_flat is its grid (Cg, Hs, Ws, N)
+        dy = samples_last.output_to_rows(dout, g)  # (F, H'*W'*N)
+        dx = samples_last.input_from_grid(samples_last.input_grad(dy, kernels, g), g) if input_grad else None
+        dkernels = samples_last.weight_grad(x_flat, dy, g) if weight_grad else None  # (K, F, Cg)
+    else:
+        dy_flat = output_to_grid(dout, g)  # (F, margin + L + margin)
+        dx_flat, dkernels = grid_backward(x_flat, dy_flat, kernels, g, input_grad, weight_grad)
+        dx = input_from_grid(dx_flat, g) if input_grad else None  # (N, C, H, W)
     dweight = kernel_from_grid(dkernels, g) if weight_grad else None  # (F, C, kH, kW)
     dbias = dout.sum(axis=(0, 2, 3)) if has_bias and weight_grad else None  # (F,)
     return dx, dweight, dbias
