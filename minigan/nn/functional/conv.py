@@ -12,6 +12,7 @@ This file checks the arguments and wires the grid functions together. ConvTransp
 Conv2d's input gradient and its backward is Conv2d's forward plus its weight gradient, so both
 layers are built from the same three grid products.
 """
+from . import _conv_samples_last as samples_last
 from ._conv_grid import (
     grid_backward,
     grid_forward,
@@ -26,7 +27,6 @@ from ._conv_grid import (
     output_to_grid,
 )
 from ._util import _pair
-from . import _conv_samples_last as samples_last
 
 
 def _check_conv(func, x_shape, w_shape, stride, padding):
