@@ -28,6 +28,13 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 BEFORE_COMMIT = "7eb438c"  # main before the speed work of #13; `git worktree add OLD 7eb438c`
 
 
+def _commit_of(code):
+    """The short commit of the checkout at `code` (its label in the profile), or the folder's name."""
+    out = subprocess.run(["git", "-C", str(code), "rev-parse", "--short", "HEAD"],
+                         capture_output=True, text=True)
+    return out.stdout.strip() or pathlib.Path(code).name
+
+
 def _args_text(args, kwargs):
     return "(" + ", ".join([repr(a) for a in args] + [f"{k}={v!r}" for k, v in kwargs.items()]) + ")"
 
@@ -134,8 +141,7 @@ def profile_section(before_code=None, rounds=2):
     if before_code:
         step_before = float(np.median([step for _, step in runs["before"]]))
         text += [
-            "The before columns are the code before the speed work "
-            f"(`--before-code`, commit {BEFORE_COMMIT}),",
+            f"The before columns are older code (`--before-code`, commit {_commit_of(before_code)}),",
             "profiled in turns with the current code, so both see the same machine load. Whole step with the",
             f"timers in: {step_before:.0f} ms before, {step_now:.0f} ms now ({step_now / step_before:.2f}x).",
         ]
@@ -177,7 +183,8 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help="3 repeats instead of 9")
     parser.add_argument("--out", default=str(ROOT / "BENCHMARKS.md"))
     parser.add_argument("--before-code", metavar="DIR",
-                        help=f"a checkout of older code (commit {BEFORE_COMMIT}) to profile beside this one")
+                        help="a checkout of older code to profile beside this one "
+                             f"(e.g. commit {BEFORE_COMMIT}, main before the speed work)")
     parser.add_argument("--skip", nargs="*", default=[], choices=["layers", "steps", "profile", "curves"],
                         help="sections to leave out")
     args = parser.parse_args(argv)
