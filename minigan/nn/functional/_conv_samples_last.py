@@ -35,7 +35,7 @@ _empty = np.empty
 # tiny preset's convolutions (under 0.1 G multiply-adds) were slower here too: copy overheads.
 MIN_BORDER = 1.4  # grid columns per valid window
 MIN_MULTIPLY_ADDS = 5e8
-# Output rows per product: cols of about this many bytes (G's first block: 2 of its 8 rows).
+# Output rows per product: cols of about this many bytes (G's first block: 3 of its 8 rows).
 _COLS_BYTES = 1 << 25
 # Blocks of channels for the layout copies: the batch-last transposes stay in cache.
 _COPY_BYTES = 1 << 19
