@@ -404,8 +404,10 @@ def test_small_maps_serve_the_paper_model_and_nothing_of_tiny():
 @pytest.mark.parametrize("cls, case", ALL_CASES, ids=IDS)
 def test_tapwise_kernel_transforms_match_torch(cls, case, rng, torch, monkeypatch):
     # Large weights go to and from the grid tap by tap in blocks of output channels; at 0 bytes
-    # every weight of the cases above does, so both versions are checked on the same cases.
+    # every weight of the cases above does, so both versions are checked on the same cases. Its
+    # buffers left unzeroed (`_empty`) are filled with NaN: every position must be written.
     monkeypatch.setattr(conv_grid, "_TAPWISE_BYTES", 0)
+    monkeypatch.setattr(conv_grid, "_empty", lambda shape, dtype: np.full(shape, np.nan, dtype=dtype))
     test_matches_torch_float64(cls, case, rng, torch)
 
 
