@@ -89,3 +89,45 @@ def test_load_state_dict_errors(rng):
         Adam([p, Parameter(np.zeros(2))]).load_state_dict(state)
     with pytest.raises(ValueError, match="empty"):
         Adam([])
+
+
+@pytest.mark.parametrize("weight_decay", [0.0, 0.01])
+def test_step_in_blocks_equals_the_whole_array_update(rng, monkeypatch, weight_decay):
+    # `Adam.step` runs `adam_update` block by block on the flattened parameters; in float32, with
+    # blocks of 1 KB (many per parameter, a last one shorter), it gives the whole-array update's bits.
+    from minigan.nn.module import Parameter
+    from minigan.optim import adam
+
+    monkeypatch.setattr(adam, "_BLOCK_BYTES", 1 << 10)
+    shapes = [(33, 17, 4, 4), (7,), (5, 3)]
+    ours = [Parameter(rng.standard_normal(s).astype(np.float32)) for s in shapes]
+    ref = [p.data.copy() for p in ours]
+    opt = Adam(ours, lr=2e-4, betas=(0.5, 0.999), weight_decay=weight_decay)
+    m = [np.zeros_like(r) for r in ref]
+    v = [np.zeros_like(r) for r in ref]
+    for t in range(1, 6):
+        grads = [rng.standard_normal(s).astype(np.float32) for s in shapes]
+        for p, g in zip(ours, grads):
+            p.grad[...] = g
+        opt.step()
+        for r, g, mi, vi in zip(ref, grads, m, v):
+            g = g + weight_decay * r if weight_decay else g
+            adam.adam_update(r, g, mi, vi, 0.5, 0.999, 2e-4 / (1 - 0.5**t), np.sqrt(1 - 0.999**t), 1e-8)
+        for p, r in zip(ours, ref):
+            np.testing.assert_array_equal(p.data, r)
+    for a, b in zip(opt.exp_avg + opt.exp_avg_sq, m + v):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_step_updates_a_parameter_that_is_not_contiguous(rng):
+    # A parameter whose array is a transposed view cannot be flattened in place: it takes the
+    # whole-array update, and the update still lands in it.
+    from minigan.nn.module import Parameter
+
+    data = rng.standard_normal((6, 4)).astype(np.float32).T  # (4, 6), not C-contiguous
+    p = Parameter(data)
+    p.data = data
+    before = p.data.copy()
+    p.grad = rng.standard_normal(p.data.shape).astype(np.float32)
+    Adam([p], lr=0.1).step()
+    assert not np.array_equal(p.data, before) and p.data is data
