@@ -256,6 +256,12 @@ def _gather(flat, shifts, q0, q1, M):
     return out.reshape(-1, q1 - q0)
 
 
+def wide_kernels(kernels):
+    """(K, F, Cg) -> W_wide (F, K*Cg), columns (k, c): one product with an im2col of rows (k, c)."""
+    K, F, Cg = kernels.shape
+    return np.ascontiguousarray(kernels.transpose(1, 0, 2)).reshape(F, K * Cg)
+
+
 def _matmul_nt(a, b):
     """a @ b.T. With few rows in `a` (Conv2d(64, 3, 3)), OpenBLAS was 30x slower in that orientation
     than on the same product transposed, (b @ a.T).T (measured), so the longer side goes first."""
@@ -297,7 +303,7 @@ def grid_forward(x_flat, kernels, g):
 
             over_samples(add_shifted, y_chunk)
     else:  # shift the input: im2col of x, one product per chunk
-        w_wide = np.ascontiguousarray(kernels.transpose(1, 0, 2)).reshape(F, K * Cg)  # columns (k, c)
+        w_wide = wide_kernels(kernels)  # (F, K*Cg)
         for q0, q1 in _chunks(L, K * Cg, x_flat.itemsize):
             np.matmul(w_wide, _gather(x_flat, g.offsets, q0, q1, M), out=y[:, q0:q1])  # (F, m)
     return y

@@ -21,7 +21,7 @@ Tested against the same references as the grid (tests/test_conv.py forces every 
 import numpy as np
 
 from ._blocks import over_samples
-from ._conv_grid import _covers, _phases
+from ._conv_grid import _covers, _phases, wide_kernels
 
 # np.empty for the buffers every position of which is written before it is read (as in the grid):
 # a name of its own so that a test can fill them with NaN and see that none is read unwritten.
@@ -113,12 +113,6 @@ def _gather(grid, g, i0, i1):
     return cols.reshape(len(offsets) * Cg, -1)
 
 
-def _wide(kernels):
-    """(K, F, Cg) -> W_wide (F, K*Cg), columns (k, c) as the rows of `_gather`."""
-    K, F, Cg = kernels.shape
-    return np.ascontiguousarray(kernels.transpose(1, 0, 2)).reshape(F, K * Cg)
-
-
 def output_from_rows(y, g):
     """(F, H'*W'*N) -> (N, F, H', W')."""
     N, (Ho, Wo) = g.x_shape[0], g.out_hw
@@ -148,7 +142,7 @@ def forward(grid, kernels, g):
     """y = W_wide @ im2col(grid): grid (Cg, Hs, Ws, N), kernels (K, F, Cg) -> y (F, H'*W'*N)."""
     K, F, Cg = kernels.shape
     Wo, N = g.out_hw[1], g.x_shape[0]
-    w_wide = _wide(kernels)  # (F, K*Cg)
+    w_wide = wide_kernels(kernels)  # (F, K*Cg)
     y = _empty((F, g.out_hw[0] * Wo * N), dtype=grid.dtype)
     for i0, i1 in _row_chunks(g, K * Cg, grid.itemsize):
         np.matmul(w_wide, _gather(grid, g, i0, i1), out=y[:, i0 * Wo * N:i1 * Wo * N])  # (F, m)
@@ -159,7 +153,7 @@ def input_grad(dy, kernels, g):
     """dgrid = col2im(W_wide^T @ dy): dy (F, H'*W'*N) -> dgrid (Cg, Hs, Ws, N)."""
     K, F, Cg = kernels.shape
     (Hs, Ws), Wo, N = g.phase_hw, g.out_hw[1], g.x_shape[0]
-    w_wide_t = _wide(kernels).T  # (K*Cg, F), a view: BLAS takes the transpose flag
+    w_wide_t = wide_kernels(kernels).T  # (K*Cg, F), a view: BLAS takes the transpose flag
     offsets = _offsets(g)
     dgrid = np.zeros((Cg, Hs, Ws, N), dtype=dy.dtype)
     for i0, i1 in _row_chunks(g, K * Cg, dy.itemsize):
