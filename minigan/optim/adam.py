@@ -76,9 +76,9 @@ class Adam:
                 adam_update(p.data, g, m, v, *constants)
                 continue
             fp, fg, fm, fv = flats
-            # In place and in cache-sized blocks on the thread pool: the update's eleven passes then
+            # In place and in cache-sized blocks on the thread pool: the update's thirteen passes then
             # read each block from cache, not the parameter (8 MB in D's last block) from memory
-            # eleven times on one core. The paper's D: 42 -> 25 ms a step (medians of 60, alternating).
+            # thirteen times on one core. The paper's D: 42 -> 25 ms a step (medians of 60, alternating).
             over_samples(lambda i0, i1: adam_update(fp[i0:i1], fg[i0:i1], fm[i0:i1], fv[i0:i1], *constants),
                          fp, block_bytes=_BLOCK_BYTES)
 
