@@ -48,11 +48,21 @@ CASES = [
 
 HEAVIEST = "REFERENCE conv 128->64"
 
-# A layer of a few ms is at the mercy of a shared machine's bursts: 3 or 9 rounds left the same
-# code's element-wise ratios 0.75x-2.9x apart on two runs. Fast layers therefore take as many
-# rounds as fit in about a second (their medians then settle); the convolutions keep `repeats`.
-BUDGET_S = 1.0
-MAX_ROUNDS = 101
+# The two sides take turns, each after a pause. The threads of the side that just ran spin on both
+# cores for a while before they sleep (OpenBLAS's for 2^28 cycles, ~0.13 s at 2 GHz; torch's OpenMP
+# threads for their spin count), and a call of the other side in that time shares the cores with
+# them: measured with the turns back to back, minigan's LeakyReLU forward took 7.3 ms right after
+# torch's call against 4.1 ms after its own, and torch's whole `tiny` training step 372-391 ms right
+# after minigan's against 243-263 ms after a pause (193-261 ms alone in its process).
+SETTLE_S = 0.3
+# A turn times one call of each kind, or as many as fit in about TURN_S (at most MAX_CALLS) for a
+# layer of a few ms, whose median would otherwise be at the mercy of a single burst of load.
+TURN_S = 0.25
+MAX_CALLS = 25
+# After the pause the side's first calls are slow (its threads asleep, the idle cores slow to
+# wake: a LeakyReLU forward measured 6-8 ms for ~40 ms after a 0.3 s sleep, 4.2 ms after that):
+# each turn starts with untimed calls for WARM_S.
+WARM_S = 0.1
 
 
 def _pair(torch, name, args, kwargs):
@@ -66,8 +76,20 @@ def _pair(torch, name, args, kwargs):
     return ours, theirs
 
 
-def bench_layer(torch, name, args, kwargs, shape, repeats, budget_s=BUDGET_S):
-    """Medians (minigan fwd, torch fwd, minigan bwd, torch bwd) in ms over at least `repeats` rounds."""
+def _turn(fwd, bwd, bwd_setup, calls, warm_s=WARM_S):
+    """One side's turn: untimed calls for `warm_s` (at least one), then `calls` timed forwards and
+    `calls` timed backwards, each backward after its untimed forward. Times in ms."""
+    t_end = time.perf_counter() + warm_s
+    fwd()
+    while time.perf_counter() < t_end:
+        fwd()
+    f = [median_ms(fwd, repeats=1, warmup=0) for _ in range(calls)]
+    b = [median_ms(bwd, repeats=1, warmup=0, setup=bwd_setup) for _ in range(calls)]
+    return f, b
+
+
+def bench_layer(torch, name, args, kwargs, shape, repeats, settle_s=SETTLE_S, turn_s=TURN_S):
+    """Medians (minigan fwd, torch fwd, minigan bwd, torch bwd) in ms over `repeats` rounds of turns."""
     rng = np.random.default_rng(0)
     x = rng.standard_normal(shape).astype(np.float32)
     ours, theirs = _pair(torch, name, args, kwargs)
@@ -86,26 +108,24 @@ def bench_layer(torch, name, args, kwargs, shape, repeats, budget_s=BUDGET_S):
         with torch.no_grad():
             theirs(tx)
 
-    # The four timings take turns, one call each per round, so that a burst of load on the shared
-    # machine hits minigan and torch alike instead of skewing one side's median. The order flips
-    # every round: a call that follows the other side's call on the same input finds it in cache
-    # (measured: LeakyReLU's forward up to 2x faster), and neither side should always be second.
-    calls = [(0, lambda: ours(x), None), (1, torch_fwd, None),
-             (2, lambda: ours.backward(dy), lambda: ours(x)),
-             (3, lambda: state["y"].backward(tdy), torch_setup)]
-    flipped = [calls[1], calls[0], calls[3], calls[2]]
-    rounds = [[], [], [], []]
-    r, total = 0, repeats + 2
-    while r < total:
-        t0 = time.perf_counter()
-        for i, fn, setup in (flipped if r % 2 else calls):
-            ms = median_ms(fn, repeats=1, warmup=0, setup=setup)
-            if r >= 2:  # the first two rounds warm up caches and allocators
-                rounds[i].append(ms)
-        if r == 1:  # a fast layer gets more rounds, as many as fit in `budget_s` (at most MAX_ROUNDS)
-            total = 2 + min(MAX_ROUNDS, max(repeats, int(budget_s / max(time.perf_counter() - t0, 1e-9))))
-        r += 1
-    return tuple(float(np.median(t)) for t in rounds)  # minigan fwd, torch fwd, minigan bwd, torch bwd
+    sides = [(lambda: ours(x), lambda: ours.backward(dy), lambda: ours(x)),
+             (torch_fwd, lambda: state["y"].backward(tdy), torch_setup)]
+    times = [[[], []], [[], []]]  # side -> (forward times, backward times)
+    calls, longest = 1, 0.0
+    for r in range(repeats + 1):
+        order = (0, 1) if r % 2 == 0 else (1, 0)  # neither side always goes first
+        for side in order:
+            time.sleep(settle_s)
+            t0 = time.perf_counter()
+            f, b = _turn(*sides[side], calls)
+            longest = max(longest, time.perf_counter() - t0)
+            if r:  # the first round warms up caches and allocators
+                times[side][0] += f
+                times[side][1] += b
+        if r == 0:  # a fast layer times more calls a turn, as many as fit in `turn_s`
+            calls = int(min(MAX_CALLS, max(1, turn_s // max(longest, 1e-9))))
+    (of, ob), (tf, tb) = times
+    return tuple(float(np.median(t)) for t in (of, tf, ob, tb))  # ours fwd, torch fwd, ours bwd, torch bwd
 
 
 def heaviest_memory():

@@ -6,7 +6,10 @@ D, Adam. Both in float32 with the same thread count. The step is the paper's on 
 preset's extra loss terms (`d_mismatch`, `g_mode_seeking`) are not in it; its models are (the tiny
 G's kinematic output too, decoding with a codec of unit range and 10 cm bones).
 """
+import time
+
 import numpy as np
+from bench_layers import SETTLE_S
 from common import median_ms
 
 
@@ -41,7 +44,7 @@ def _codec(num_classes):
                  tremble=np.full((3, 25), 0.005))
 
 
-def bench_preset(torch, name, repeats, batch=64, num_classes=60, **overrides):
+def bench_preset(torch, name, repeats, batch=64, num_classes=60, settle_s=SETTLE_S, **overrides):
     """Median ms of one step of preset `name` (with `overrides`, e.g. width=128), minigan and torch."""
     from minigan.models.torch_twin import twin_of
     from minigan.nn import BCELoss
@@ -68,8 +71,12 @@ def bench_preset(torch, name, repeats, batch=64, num_classes=60, **overrides):
     criterion = BCELoss()
     ours, theirs = [], []
     for r in range(repeats + 1):  # alternating, so that load on the machine hits both alike
+        # Each step after a pause: the other side's idle threads stop spinning on the cores first
+        # (`bench_layers.SETTLE_S`; back to back, torch's `tiny` step took 1.5x its time).
+        time.sleep(settle_s)
         t_ours = median_ms(lambda: train_step(G, D, opt_g, opt_d, criterion, x, y, z),
                            repeats=1, warmup=0)
+        time.sleep(settle_s)
         t_theirs = median_ms(lambda: _torch_step(torch, tG, tD, topt_g, topt_d, tx, ty, tz),
                              repeats=1, warmup=0)
         if r:  # the first round warms up
@@ -130,3 +137,33 @@ def step_memory(preset="paper", batch=64, num_classes=60):
         "    run()\n"
     )
     return peak_rss_mb(ours), peak_rss_mb(theirs)
+
+
+# OpenBLAS's idle threads spin for 2^28 cycles after each product, on the cores the element-wise passes
+# that follow need; OPENBLAS_THREAD_TIMEOUT (read when numpy loads OpenBLAS, so only in a fresh
+# process) shortens that. run.py times the `paper` step once more in a child process with this value.
+THREAD_TIMEOUT = 22
+
+
+if __name__ == "__main__":
+    # `python benchmarks/bench_train.py paper --json`: one preset's step, minigan beside torch, in this
+    # process (run.py starts it with OPENBLAS_THREAD_TIMEOUT set).
+    import argparse
+    import json
+
+    from common import THREADS
+
+    parser = argparse.ArgumentParser(description="one training step of a preset, minigan beside torch")
+    parser.add_argument("preset", choices=("paper", "tiny"))
+    parser.add_argument("--repeats", type=int, default=7, help="rounds of turns (default 7)")
+    parser.add_argument("--json", action="store_true", help="print {minigan_ms, torch_ms} as JSON")
+    args = parser.parse_args()
+    import torch
+
+    from minigan.train.presets import get_preset
+
+    torch.set_num_threads(THREADS)
+    ours, theirs = bench_preset(torch, args.preset, args.repeats, batch=get_preset(args.preset).batch_size,
+                                num_classes=preset_classes(args.preset))
+    print(json.dumps({"minigan_ms": ours, "torch_ms": theirs}) if args.json
+          else f"{args.preset}: minigan {ours:.0f} ms, torch {theirs:.0f} ms ({ours / theirs:.2f}x)")

@@ -39,10 +39,12 @@ def _args_text(args, kwargs):
     return "(" + ", ".join([repr(a) for a in args] + [f"{k}={v!r}" for k, v in kwargs.items()]) + ")"
 
 
-def bench_layers_rounds():
+def turns_text():
+    """How the two sides take turns, for the header of BENCHMARKS.md."""
     import bench_layers
 
-    return bench_layers.MAX_ROUNDS
+    return (f"each side's turn after a {bench_layers.SETTLE_S:g} s pause, in which the other side's idle "
+            f"threads stop spinning; a layer of a few ms times up to {bench_layers.MAX_CALLS} calls a turn")
 
 
 def layer_section(torch, repeats):
@@ -73,10 +75,16 @@ def layer_section(torch, repeats):
 
 def train_section(torch, repeats):
     import bench_train
+    from bench_layers import SETTLE_S
 
     rows = bench_train.run(torch, repeats)
     table = [[name, str(batch), f"{ours:.0f}", f"{theirs:.0f}", ratio(ours, theirs)]
              for name, ours, theirs, batch in rows]
+    timeout = bench_train.THREAD_TIMEOUT
+    print(f"  paper, OPENBLAS_THREAD_TIMEOUT={timeout} (a fresh process)")
+    ours, theirs = _paper_step_with_thread_timeout(timeout, repeats)
+    table.append([f"paper, `OPENBLAS_THREAD_TIMEOUT={timeout}`", "64", f"{ours:.0f}", f"{theirs:.0f}",
+                  ratio(ours, theirs)])
     ours_mb, torch_mb = bench_train.step_memory("paper")
     return "\n".join([
         "## One training step (D step then G step, at each preset's batch)",
@@ -85,7 +93,11 @@ def train_section(torch, repeats):
         "preset `minigan demo` trains (its models: G of width 96 with the label in every block and its",
         "kinematic output, D of width 8, 10 classes). torch runs the twin",
         "of the same models with the same weights. Both sides take the paper's step: the tiny preset's",
-        "extra loss terms (the matching-aware D's pass, mode seeking) are in neither.",
+        "extra loss terms (the matching-aware D's pass, mode seeking) are in neither. Each step follows",
+        f"a {SETTLE_S:g} s pause, in which the other side's idle threads stop spinning. The last row is the",
+        f"`paper` step again in a fresh process started with `OPENBLAS_THREAD_TIMEOUT={timeout}`:",
+        f"OpenBLAS's idle threads then sleep after 2^{timeout} cycles instead of spinning for 2^28 on the",
+        "cores that the element-wise passes after each product need (README, \"Speed\").",
         "",
         markdown_table(["preset", "batch", "minigan ms", "torch ms", "ratio"], table),
         "",
@@ -93,6 +105,15 @@ def train_section(torch, repeats):
         "(each in a fresh process after building the models; torch's Adam allocates its moments in that "
         "first step, minigan's at construction).",
     ])
+
+
+def _paper_step_with_thread_timeout(timeout, repeats):
+    """(minigan ms, torch ms) of a `paper` step in a fresh process with OPENBLAS_THREAD_TIMEOUT set."""
+    env = dict(os.environ, OPENBLAS_THREAD_TIMEOUT=str(timeout))
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_train.py"), "paper", "--json",
+                          "--repeats", str(repeats)], env=env, capture_output=True, text=True, check=True)
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    return result["minigan_ms"], result["torch_ms"]
 
 
 def _profile_in(code):
@@ -210,9 +231,8 @@ def main(argv=None):
         "# Benchmarks",
         "",
         f"Measured {datetime.date.today().isoformat()} by `python benchmarks/run.py"
-        f"{' --quick' if args.quick else ''}`; medians of {repeats} runs, minigan and torch taking turns, "
-        "float32 (a layer takes more rounds, as many as fit in about a second, up to "
-        f"{bench_layers_rounds()}).",
+        f"{' --quick' if args.quick else ''}`; medians of {repeats} rounds, minigan and torch taking turns "
+        f"({turns_text()}), float32.",
         "",
         f"Machine: {machine_line(torch)}.",
         "",

@@ -29,17 +29,45 @@ def test_every_layer_case_builds_the_same_module_on_both_sides(torch):
                                                ("BatchNorm2d", (3,), (4, 3, 8, 8)),
                                                ("Conv2d", (3, 4, 3), (2, 3, 8, 8))])
 def test_bench_layer_times_both_sides_forward_and_backward(torch, name, args, shape):
-    times = bench_layers.bench_layer(torch, name, args, {}, shape, repeats=2)
+    times = bench_layers.bench_layer(torch, name, args, {}, shape, repeats=2, settle_s=0.01)
     assert len(times) == 4 and _positive_times(times)
 
 
 def test_bench_preset_times_one_step_on_both_sides(torch):
-    times = bench_train.bench_preset(torch, "tiny", 1, batch=4, num_classes=3, width=8, d_width=2, dim_z=4)
+    times = bench_train.bench_preset(torch, "tiny", 1, batch=4, num_classes=3, settle_s=0.01,
+                                     width=8, d_width=2, dim_z=4)
     assert len(times) == 2 and _positive_times(times)
 
 
 def test_profile_step_explains_itself_and_refuses_an_unknown_preset():
     script = ROOT / "benchmarks" / "profile_step.py"
+    shown = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True,
+                           timeout=60)
+    assert shown.returncode == 0 and "{paper,tiny}" in shown.stdout and "--json" in shown.stdout
+    refused = subprocess.run([sys.executable, str(script), "big"], capture_output=True, text=True, timeout=60)
+    assert refused.returncode == 2 and "invalid choice: 'big'" in refused.stderr
+
+
+def test_bench_layer_turns_time_as_many_calls_as_fit_in_a_turn(torch, monkeypatch):
+    # A fast layer times several calls a turn, a slow one one; each side's times come back as its own.
+    monkeypatch.setattr(bench_layers, "MAX_CALLS", 4)
+    counts = []
+    real_turn = bench_layers._turn
+
+    def counting_turn(fwd, bwd, setup, calls, warm_s=bench_layers.WARM_S):
+        counts.append(calls)
+        return real_turn(fwd, bwd, setup, calls, warm_s=0.0)
+
+    monkeypatch.setattr(bench_layers, "_turn", counting_turn)
+    times = bench_layers.bench_layer(torch, "ReLU", (), {}, (2, 3, 4, 4), repeats=2, settle_s=0.0, turn_s=1.0)
+    assert counts == [1, 1, 4, 4, 4, 4] and _positive_times(times)
+    counts.clear()
+    bench_layers.bench_layer(torch, "ReLU", (), {}, (2, 3, 4, 4), repeats=1, settle_s=0.0, turn_s=0.0)
+    assert counts == [1, 1, 1, 1]
+
+
+def test_bench_train_explains_itself_and_refuses_an_unknown_preset():
+    script = ROOT / "benchmarks" / "bench_train.py"
     shown = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True,
                            timeout=60)
     assert shown.returncode == 0 and "{paper,tiny}" in shown.stdout and "--json" in shown.stdout
