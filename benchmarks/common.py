@@ -53,7 +53,8 @@ def machine_line(torch):
         blas = cfg["Build Dependencies"]["blas"]["name"] + " " + cfg["Build Dependencies"]["blas"]["version"]
     except Exception:  # older numpy without mode="dicts"
         pass
-    names = ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE", "OMP_NUM_THREADS", "MINIGAN_BLOCK_THREADS")
+    names = ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE", "OPENBLAS_THREAD_TIMEOUT", "OMP_NUM_THREADS",
+             "MINIGAN_BLOCK_THREADS")
     env = ", ".join(f"{k}={os.environ[k]}" for k in names if k in os.environ)
     return (f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
             f"Python {platform.python_version()}, numpy {np.__version__} ({blas}), "

@@ -83,8 +83,9 @@ def train_section(torch, repeats):
     timeout = bench_train.THREAD_TIMEOUT
     print(f"  paper, OPENBLAS_THREAD_TIMEOUT={timeout} (a fresh process)")
     ours, theirs = _paper_step_with_thread_timeout(timeout, repeats)
-    table.append([f"paper, `OPENBLAS_THREAD_TIMEOUT={timeout}`", "64", f"{ours:.0f}", f"{theirs:.0f}",
-                  ratio(ours, theirs)])
+    paper_batch = next(batch for name, _, _, batch in rows if name == "paper")
+    table.append([f"paper, `OPENBLAS_THREAD_TIMEOUT={timeout}`", str(paper_batch), f"{ours:.0f}",
+                  f"{theirs:.0f}", ratio(ours, theirs)])
     ours_mb, torch_mb = bench_train.step_memory("paper")
     return "\n".join([
         "## One training step (D step then G step, at each preset's batch)",
@@ -107,21 +108,24 @@ def train_section(torch, repeats):
     ])
 
 
+def _json_of(script, args, **env):
+    """The JSON that benchmarks/`script` prints last, run with `args` in a fresh process whose
+    environment is this one's with `env` added."""
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), *args],
+                         env=dict(os.environ, **env), capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 def _paper_step_with_thread_timeout(timeout, repeats):
     """(minigan ms, torch ms) of a `paper` step in a fresh process with OPENBLAS_THREAD_TIMEOUT set."""
-    env = dict(os.environ, OPENBLAS_THREAD_TIMEOUT=str(timeout))
-    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_train.py"), "paper", "--json",
-                          "--repeats", str(repeats)], env=env, capture_output=True, text=True, check=True)
-    result = json.loads(out.stdout.strip().splitlines()[-1])
+    result = _json_of("bench_train.py", ["paper", "--json", "--repeats", str(repeats)],
+                      OPENBLAS_THREAD_TIMEOUT=str(timeout))
     return result["minigan_ms"], result["torch_ms"]
 
 
 def _profile_in(code):
     """profile_step.py's rows and step time with the minigan found at `code` (a fresh process)."""
-    env = dict(os.environ, PYTHONPATH=str(code))
-    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "profile_step.py"), "paper", "--json"],
-                         env=env, capture_output=True, text=True, check=True)
-    result = json.loads(out.stdout.strip().splitlines()[-1])
+    result = _json_of("profile_step.py", ["paper", "--json"], PYTHONPATH=str(code))
     return {r[0]: r for r in result["rows"]}, result["step_ms"]
 
 
