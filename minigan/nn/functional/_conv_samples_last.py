@@ -51,9 +51,9 @@ def suits(g, out_channels):
 
 
 def _offsets(g):
-    """The (p, q) of each phase-kernel offset, in the order of `g.offsets` and of the kernels' K axis."""
-    (kH, kW), (sh, sw) = g.kernel, g.stride
-    return [(p, q) for p in range(-(-kH // sh)) for q in range(-(-kW // sw))]
+    """The (p, q) of each phase-kernel offset, in the order of `g.offsets` and of the kernels' K axis:
+    the grid's column shift p*Ws + q taken apart (q < Ws, since the kernel fits in the padded input)."""
+    return [divmod(shift, g.phase_hw[1]) for shift in g.offsets]
 
 
 def input_to_grid(x, g):
