@@ -4,6 +4,7 @@ import re
 import numpy as np
 import pytest
 
+import minigan.nn.functional._conv_by_samples as by_samples
 import minigan.nn.functional._conv_grid as conv_grid
 import minigan.nn.functional._conv_samples_last as samples_last
 from minigan.nn import Conv2d, ConvTranspose2d, gradcheck, rel_error
@@ -395,6 +396,69 @@ def test_small_maps_serve_the_paper_model_and_nothing_of_tiny():
     assert not takes((64, 256, 18, 18), 128, 3, 1, 0)  # G's second block: border 1.27x, slower here
     assert not takes((64, 128, 16, 16), 256, 4, 2, 1)  # D's 8x8 block: the same
     assert not takes((64, 160, 1, 1), 8192, 1, 1, 0)  # G's projection: no border at all
+    tiny = [((32, 96, 10, 10), 48, 3, 1, 0), ((32, 48, 18, 18), 24, 3, 1, 0), ((32, 24, 34, 34), 12, 3, 1, 0),
+            ((32, 12, 66, 66), 3, 3, 1, 0), ((32, 3, 64, 64), 8, 4, 2, 1), ((32, 8, 32, 32), 16, 4, 2, 1),
+            ((32, 16, 16, 16), 32, 4, 2, 1), ((32, 32, 8, 8), 64, 4, 2, 1), ((32, 64, 4, 4), 1, 4, 1, 0)]
+    assert not any(takes(*case) for case in tiny)
+
+
+# -- more outputs than grid channels, a few samples at a time (`_conv_by_samples.py`) -----------
+
+@pytest.fixture
+def by_samples_everywhere(monkeypatch):
+    """Every Conv2d (and ConvTranspose2d backward) through `_conv_by_samples`, one sample a block, so
+    that every block boundary is crossed; fails the test if the path was never taken."""
+    monkeypatch.setattr(by_samples, "suits", lambda g, out_channels: True)
+    monkeypatch.setattr(by_samples, "_BLOCK_BYTES", 1)
+    taken = []
+    for name in ("forward", "backward"):
+        real = getattr(by_samples, name)
+        monkeypatch.setattr(by_samples, name, lambda *a, real=real, **k: (taken.append(1), real(*a, **k))[1])
+    yield taken
+    assert taken, "no convolution took the by-samples path"
+
+
+@pytest.mark.parametrize("cls, case", ALL_CASES, ids=IDS)
+def test_by_samples_match_torch_and_finite_differences(cls, case, rng, torch, by_samples_everywhere):
+    test_matches_torch_float64(cls, case, rng, torch)
+    test_matches_torch_float32(cls, case, rng, torch)
+    test_gradcheck(cls, case, rng)
+
+
+@pytest.mark.parametrize("cls, case", ALL_CASES, ids=IDS)
+def test_grid_alone_matches_torch(cls, case, rng, torch, monkeypatch):
+    # The grid's own branch for more outputs than grid channels, which the cases above that have
+    # them no longer take by default.
+    monkeypatch.setattr(by_samples, "suits", lambda g, out_channels: False)
+    test_matches_torch_float64(cls, case, rng, torch)
+
+
+def test_by_samples_skip_the_gradients_not_asked_for(rng, by_samples_everywhere):
+    for case in [((2, 3, 7, 6), 5, 3, 1, 1), ((2, 6, 8, 7), 3, 4, 2, 1)]:
+        test_backward_skips_the_gradients_not_asked_for(rng, case)
+    x = rng.standard_normal((3, 6, 8, 7)).astype(np.float32)  # float32: the same bits either way
+    w = rng.standard_normal((6, 2, 4, 4)).astype(np.float32)
+    out, cache = conv_transpose2d_forward(x, w, None, 2, 1)
+    dout = rng.standard_normal(out.shape).astype(np.float32)
+    dx, dw, _ = conv_transpose2d_backward(dout, cache)
+    np.testing.assert_array_equal(conv_transpose2d_backward(dout, cache, weight_grad=False)[0], dx)
+    assert conv_transpose2d_backward(dout, cache, input_grad=False)[0] is None
+
+
+def test_by_samples_serve_d_first_layer_and_the_baseline_nothing_of_tiny():
+    # Where it pays (measured, the module's comment): D's first Conv2d (3 image channels, 64 outputs)
+    # and the input gradient of the baseline's last ConvTranspose2d(64, 3, 4, 2, 1), the same
+    # convolution. The tiny preset's convolutions stay on the grid: its runs (the results tables,
+    # the shipped generator) train to the bits they were measured with.
+    from minigan.nn.functional._conv_grid import make_grid
+
+    def takes(x_shape, out_channels, kernel, stride, padding):
+        return by_samples.suits(make_grid(x_shape, (kernel, kernel), (stride,) * 2, (padding,) * 2),
+                                out_channels)
+
+    assert takes((64, 3, 64, 64), 64, 4, 2, 1)
+    assert not takes((64, 64, 32, 32), 128, 4, 2, 1)  # D's second layer: 256 grid channels
+    assert not takes((64, 160, 1, 1), 8192, 1, 1, 0)  # G's projection: a 1x1 convolution, no crop
     tiny = [((32, 96, 10, 10), 48, 3, 1, 0), ((32, 48, 18, 18), 24, 3, 1, 0), ((32, 24, 34, 34), 12, 3, 1, 0),
             ((32, 12, 66, 66), 3, 3, 1, 0), ((32, 3, 64, 64), 8, 4, 2, 1), ((32, 8, 32, 32), 16, 4, 2, 1),
             ((32, 16, 16, 16), 32, 4, 2, 1), ((32, 32, 8, 8), 64, 4, 2, 1), ((32, 64, 4, 4), 1, 4, 1, 0)]

@@ -6,12 +6,14 @@ The convolution is written three times, each version tested against the one befo
 2. `conv_im2col.py`: im2col / col2im with explicit index arithmetic, on one screen.
 3. `_conv_grid.py`: the same im2col on a flattened padded grid, fast; its docstring explains how.
    On small maps with heavy products, `_conv_samples_last.py` instead: the valid windows only,
-   the batch innermost (the grid's border is then most of the work).
+   the batch innermost (the grid's border is then most of the work). With more outputs than grid
+   channels, `_conv_by_samples.py`: the grid's products a few samples at a time, cropped in cache.
 
 This file checks the arguments and wires the grid functions together. ConvTranspose2d's forward is
 Conv2d's input gradient and its backward is Conv2d's forward plus its weight gradient, so both
 layers are built from the same three grid products.
 """
+from . import _conv_by_samples as by_samples
 from . import _conv_samples_last as samples_last
 from ._conv_grid import (
     grid_backward,
@@ -73,8 +75,11 @@ def conv2d_forward(x, weight, bias, stride, padding):
         out = samples_last.output_from_rows(samples_last.forward(grid, kernels, g), g)  # (N, F, H', W')
         return _add_bias(out, bias), (g, kernels, grid, bias is not None)
     x_flat = input_to_grid(x, g)  # (C*sh*sw, margin + L + margin)
-    out = _add_bias(output_from_grid(grid_forward(x_flat, kernels, g), g), bias)  # (N, F, H', W')
-    return out, (g, kernels, x_flat, bias is not None)
+    if by_samples.suits(g, weight.shape[0]):  # more outputs than grid channels: no (F, L) output grid
+        out, _ = by_samples.forward(x_flat, kernels, g)  # (N, F, H', W')
+    else:
+        out = output_from_grid(grid_forward(x_flat, kernels, g), g)  # (N, F, H', W')
+    return _add_bias(out, bias), (g, kernels, x_flat, bias is not None)
 
 
 def conv2d_backward(dout, cache, input_grad=True, weight_grad=True):
@@ -92,8 +97,11 @@ def conv2d_backward(dout, cache, input_grad=True, weight_grad=True):
         dx = samples_last.input_from_grid(samples_last.input_grad(dy, kernels, g), g) if input_grad else None
         dkernels = samples_last.weight_grad(x_flat, dy, g) if weight_grad else None  # (K, F, Cg)
     else:
-        dy_flat = output_to_grid(dout, g)  # (F, margin + L + margin)
-        dx_flat, dkernels = grid_backward(x_flat, dy_flat, kernels, g, input_grad, weight_grad)
+        if by_samples.suits(g, kernels.shape[1]):  # as the forward chose: dout goes on the grid by blocks
+            dx_flat, dkernels = by_samples.backward(x_flat, dout, kernels, g, input_grad, weight_grad)
+        else:
+            dy_flat = output_to_grid(dout, g)  # (F, margin + L + margin)
+            dx_flat, dkernels = grid_backward(x_flat, dy_flat, kernels, g, input_grad, weight_grad)
         dx = input_from_grid(dx_flat, g) if input_grad else None  # (N, C, H, W)
     dweight = kernel_from_grid(dkernels, g) if weight_grad else None  # (F, C, kH, kW)
     dbias = dout.sum(axis=(0, 2, 3)) if has_bias and weight_grad else None  # (F,)
@@ -153,9 +161,13 @@ def conv_transpose2d_backward(dout, cache, input_grad=True, weight_grad=True):
     """
     g, kernels, x_flat, has_bias = cache
     dout_flat = input_to_grid(dout, g)  # (C_out*sh*sw, margin + L + margin)
-    dx = output_from_grid(grid_forward(dout_flat, kernels, g), g) if input_grad else None  # (N, C_in, H, W)
-    dweight = None
-    if weight_grad:
-        dweight = kernel_from_grid(grid_weight_grad(dout_flat, x_flat, g), g)  # (C_in, C_out, kH, kW)
+    dx = dkernels = None
+    if input_grad and by_samples.suits(g, kernels.shape[1]):  # one im2col of dout feeds both products
+        dx, dkernels = by_samples.forward(dout_flat, kernels, g, x_flat if weight_grad else None)
+    elif input_grad:
+        dx = output_from_grid(grid_forward(dout_flat, kernels, g), g)  # (N, C_in, H, W)
+    if weight_grad and dkernels is None:
+        dkernels = grid_weight_grad(dout_flat, x_flat, g)  # (K, C_in, C_out*sh*sw)
+    dweight = kernel_from_grid(dkernels, g) if weight_grad else None  # (C_in, C_out, kH, kW)
     dbias = dout.sum(axis=(0, 2, 3)) if has_bias and weight_grad else None  # (C_out,)
     return dx, dweight, dbias
