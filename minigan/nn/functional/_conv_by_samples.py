@@ -11,7 +11,7 @@ zero grid of the same size (`output_to_grid`). Here the columns go in blocks of 
 
 and y_b, which stays in cache, is cropped straight into out[n0:n0+k]. The backward puts each
 block's dout on its grid in one buffer that stays in cache, and both of its products read it
-(dW_wide += dy_b @ cols^T, dcols = W_wide^T @ dy_b, added back into dx's grid). A sample's windows
+(dW_wide += dy_b cols^T, dcols = W_wide^T dy_b, added back into dx's grid). A sample's windows
 never reach another sample's grid positions (the kernel fits in one sample's padded phase grid),
 so a block is a convolution of its own. Tested against the same references as the grid
 (tests/test_conv.py forces each case through here and through the grid).
@@ -21,8 +21,9 @@ import numpy as np
 from ._conv_grid import _gather, wide_kernels
 
 # Samples per block: the block's output (F, k*Hs*Ws) about this size, in cache beside its im2col.
-# D's first Conv2d, measured (2 threads, Xeon AVX-512): 1 MB blocks (3-4 samples) and 2 MB ones
-# within 2%, one sample a block 1.3x slower (the products' call overhead).
+# D's first Conv2d and the baseline's last ConvTranspose2d, measured in turns (2 threads, Xeon
+# AVX-512): 1 MB blocks (3 samples) took 1.0-1.07x the time of 2 MB ones (7), 4 MB ones 1.01x, one
+# sample a block 1.1-1.27x (the products' call overhead).
 _BLOCK_BYTES = 1 << 21
 # The weight gradient's product, (F, m) @ (m, K*Cg) with a small output and a long sum, runs as
 # (cols @ dy^T)^T: 8% faster for D's first layer's shape (K*Cg = 48 rows first; measured in turns).
