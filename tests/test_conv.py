@@ -338,14 +338,27 @@ CONV_ONLY = [(Conv2d, c) for c in CONV_CASES] + [
 CONV_ONLY_IDS = [f"{c[0]}-o{c[1]}-k{c[2]}-s{c[3]}-p{c[4]}-b{int(c[5])}" for _, c in CONV_ONLY]
 
 
+def _count_calls(monkeypatch, module, *names):
+    """Wrap module.<name> for each name so that every call appends to the returned list."""
+    taken = []
+
+    def counted(real):
+        def call(*args, **kwargs):
+            taken.append(real.__name__)
+            return real(*args, **kwargs)
+        return call
+
+    for name in names:
+        monkeypatch.setattr(module, name, counted(getattr(module, name)))
+    return taken
+
+
 @pytest.fixture
 def small_maps(monkeypatch):
-    """Every Conv2d through the small-map path, whatever its size; returns the module."""
+    """Every Conv2d through the small-map path, whatever its size; yields the calls it took."""
     monkeypatch.setattr(samples_last, "MIN_BORDER", 0.0)
     monkeypatch.setattr(samples_last, "MIN_MULTIPLY_ADDS", 0.0)
-    taken = []
-    real = samples_last.forward
-    monkeypatch.setattr(samples_last, "forward", lambda *a: (taken.append(1), real(*a))[1])
+    taken = _count_calls(monkeypatch, samples_last, "forward")
     yield taken
     assert taken, "no convolution took the small-map path"
 
@@ -410,10 +423,7 @@ def by_samples_everywhere(monkeypatch):
     that every block boundary is crossed; fails the test if the path was never taken."""
     monkeypatch.setattr(by_samples, "suits", lambda g, out_channels: True)
     monkeypatch.setattr(by_samples, "_BLOCK_BYTES", 1)
-    taken = []
-    for name in ("forward", "backward"):
-        real = getattr(by_samples, name)
-        monkeypatch.setattr(by_samples, name, lambda *a, real=real, **k: (taken.append(1), real(*a, **k))[1])
+    taken = _count_calls(monkeypatch, by_samples, "forward", "backward")
     yield taken
     assert taken, "no convolution took the by-samples path"
 
