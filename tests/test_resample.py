@@ -5,13 +5,17 @@ import numpy as np
 import pytest
 
 from minigan.data import tssi
-from minigan.nn.functional import resample
+from minigan.nn.functional import _blocks, resample
 from minigan.nn.functional.resample import (
     reflection_pad2d_backward,
     reflection_pad2d_forward,
     upsample_backward,
     upsample_forward,
     upsample_naive,
+)
+from minigan.nn.functional.resample_naive import (
+    reflection_pad2d_backward_naive,
+    reflection_pad2d_forward_naive,
 )
 from minigan.nn.gradcheck import gradcheck
 from minigan.nn.resample import ReflectionPad2d, Upsample
@@ -115,6 +119,24 @@ def test_reflection_pad_matches_torch(torch, rng, dtype, tol, padding):
     assert out.shape == tuple(ref.shape) and out.dtype == dtype
     np.testing.assert_allclose(out, ref.detach().numpy(), rtol=tol, atol=tol)
     np.testing.assert_allclose(dx, xt.grad.numpy(), rtol=tol, atol=tol)
+
+
+@pytest.mark.parametrize("blocks", ["one", "one sample each"])
+@pytest.mark.parametrize("padding", PADDINGS)
+def test_reflection_pad_equals_the_naive_reference(rng, monkeypatch, padding, blocks):
+    # The fast kernel copies each border column as one strided slice of a whole block; with one
+    # sample a block on the thread pool, every block's slices start on its own first row. A copy is
+    # exact, so the forward must give the reference's bits; the backward's folds add in its order.
+    if blocks != "one":
+        monkeypatch.setattr(_blocks, "_BLOCK_BYTES", 1)
+        monkeypatch.setattr(_blocks, "_MIN_PARALLEL_BYTES", 0)
+    x = rng.standard_normal((5, 3, 6, 7))
+    out, cache = reflection_pad2d_forward(x, padding)
+    ref, ref_cache = reflection_pad2d_forward_naive(x, padding)
+    np.testing.assert_array_equal(out, ref)
+    dout = rng.standard_normal(out.shape)
+    np.testing.assert_allclose(reflection_pad2d_backward(dout, cache),
+                               reflection_pad2d_backward_naive(dout, ref_cache), rtol=1e-12, atol=1e-12)
 
 
 def test_reflection_pad_kernel_output_size(rng):
