@@ -162,11 +162,13 @@ def heaviest_memory():
 
 
 def run(torch, repeats=7, progress=print):
+    from minigan.train.blas_threads import set_blas_spin
     from minigan.train.trainer import reuse_large_buffers
 
     # As `minigan train` does: without it every large np.empty is a fresh mapping whose pages fault
     # in on first touch, a cost training does not pay and the elementwise layers' times are mostly.
     reuse_large_buffers()
+    set_blas_spin()  # and OpenBLAS's idle threads sleep soon after a product, as in training
     rows = []
     for label, name, args, kwargs, shape in CASES:
         progress(f"  {label} {name}{args} on {shape}")

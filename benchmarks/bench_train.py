@@ -49,10 +49,12 @@ def bench_preset(torch, name, repeats, batch=64, num_classes=60, settle_s=SETTLE
     from minigan.models.torch_twin import twin_of
     from minigan.nn import BCELoss
     from minigan.optim import Adam
+    from minigan.train.blas_threads import set_blas_spin
     from minigan.train.loop import build_models, reuse_large_buffers, train_step
     from minigan.train.presets import get_preset
 
     reuse_large_buffers()  # as `minigan train` does; the allocator setting serves torch alike
+    set_blas_spin()  # as `minigan train` does (torch's products do not run on OpenBLAS)
     config = get_preset(name, **overrides)
     rng = np.random.default_rng(0)
     G, D = build_models(config, num_classes, rng)
@@ -120,6 +122,7 @@ def step_memory(preset="paper", batch=64, num_classes=60):
     )
     ours = setup + (
         "    reuse_large_buffers()  # as minigan train does\n"
+        "    from minigan.train.blas_threads import set_blas_spin; set_blas_spin()\n"
         "    og, od = Adam(G.parameters()), Adam(D.parameters())\n"
         "    run = lambda: train_step(G, D, og, od, BCELoss(), x, y, z)\n"
         "def work():\n"
@@ -139,15 +142,15 @@ def step_memory(preset="paper", batch=64, num_classes=60):
     return peak_rss_mb(ours), peak_rss_mb(theirs)
 
 
-# OpenBLAS's idle threads spin for 2^28 cycles after each product, on the cores the element-wise passes
-# that follow need; OPENBLAS_THREAD_TIMEOUT (read when numpy loads OpenBLAS, so only in a fresh
-# process) shortens that. run.py times the `paper` step once more in a child process with this value.
-THREAD_TIMEOUT = 22
+# OpenBLAS's idle threads spin for 2^28 cycles after each product unless told otherwise; minigan's
+# training tells them 2^22 (`minigan/train/blas_threads.py`), and a value in the environment wins.
+# run.py times the `paper` step once more in a child process started with OpenBLAS's own value.
+THREAD_TIMEOUT = 28
 
 
 if __name__ == "__main__":
     # `python benchmarks/bench_train.py paper --json`: one preset's step, minigan beside torch, in this
-    # process (run.py starts it with OPENBLAS_THREAD_TIMEOUT set).
+    # process (run.py starts it with OPENBLAS_THREAD_TIMEOUT set, which then wins over minigan's).
     import argparse
     import json
 

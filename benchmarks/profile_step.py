@@ -61,6 +61,11 @@ def profile(preset="paper", steps=3, batch=None, num_classes=None):
         reuse_large_buffers()
     except ImportError:
         pass
+    try:  # as `minigan train` does since the code after 5b6ba67
+        from minigan.train.blas_threads import set_blas_spin
+        set_blas_spin()
+    except ImportError:
+        pass
 
     config = get_preset(preset)
     batch = config.batch_size if batch is None else batch

@@ -84,8 +84,8 @@ def train_section(torch, repeats):
     print(f"  paper, OPENBLAS_THREAD_TIMEOUT={timeout} (a fresh process)")
     ours, theirs = _paper_step_with_thread_timeout(timeout, repeats)
     paper_batch = next(batch for name, _, _, batch in rows if name == "paper")
-    table.append([f"paper, `OPENBLAS_THREAD_TIMEOUT={timeout}`", str(paper_batch), f"{ours:.0f}",
-                  f"{theirs:.0f}", ratio(ours, theirs)])
+    table.append([f"paper, `OPENBLAS_THREAD_TIMEOUT={timeout}` (OpenBLAS's own)", str(paper_batch),
+                  f"{ours:.0f}", f"{theirs:.0f}", ratio(ours, theirs)])
     ours_mb, torch_mb = bench_train.step_memory("paper")
     return "\n".join([
         "## One training step (D step then G step, at each preset's batch)",
@@ -95,10 +95,11 @@ def train_section(torch, repeats):
         "kinematic output, D of width 8, 10 classes). torch runs the twin",
         "of the same models with the same weights. Both sides take the paper's step: the tiny preset's",
         "extra loss terms (the matching-aware D's pass, mode seeking) are in neither. Each step follows",
-        f"a {SETTLE_S:g} s pause, in which the other side's idle threads stop spinning. The last row is the",
-        f"`paper` step again in a fresh process started with `OPENBLAS_THREAD_TIMEOUT={timeout}`:",
-        f"OpenBLAS's idle threads then sleep after 2^{timeout} cycles instead of spinning for 2^28 on the",
-        "cores that the element-wise passes after each product need (README, \"Speed\").",
+        f"a {SETTLE_S:g} s pause, in which the other side's idle threads stop spinning. minigan's side, as",
+        "`minigan train` does, has OpenBLAS's idle threads sleep after 2^22 cycles instead of spinning",
+        "for 2^28 on the cores that the element-wise passes after each product need (README, \"Speed\");",
+        "the last row is the `paper` step again in a fresh process started with",
+        f"`OPENBLAS_THREAD_TIMEOUT={timeout}`, OpenBLAS's own value, which then wins.",
         "",
         markdown_table(["preset", "batch", "minigan ms", "torch ms", "ratio"], table),
         "",

@@ -1,0 +1,65 @@
+"""How long OpenBLAS's idle threads spin after a product before they sleep, set while Python runs.
+
+After each multi-threaded product OpenBLAS's worker threads keep spinning, waiting for the next
+one, for 2^28 cycles (~0.13 s at 2 GHz) before they sleep. A training step follows most products
+with element-wise passes on minigan's block pool (`nn/functional/_blocks.py`), on the same cores,
+which then share them with the spinning threads. OpenBLAS takes the time from the environment
+variable OPENBLAS_THREAD_TIMEOUT (an exponent, 4-30), read when numpy loads it and used when it
+starts its threads; numpy's bundled OpenBLAS also exports the two functions that read the
+environment again and stop the threads, so the next product starts them with the new time.
+
+Only the scheduling changes: every product gives the same bits whatever the timeout.
+"""
+import ctypes
+import os
+import sys
+
+VARIABLE = "OPENBLAS_THREAD_TIMEOUT"
+# 2^22 cycles (~2 ms at 2 GHz): a `paper` step 0.93x its time with OpenBLAS's 2^28, the `tiny`
+# step 0.98x (medians of turns in one process, two threads, Intel Xeon; README, "Speed").
+DEFAULT_EXPONENT = 22
+
+
+def _bundled_openblas():
+    """numpy's OpenBLAS as a ctypes library, or None: found among the files this process has mapped
+    (Linux only), with the two functions this module calls."""
+    if not sys.platform.startswith("linux"):
+        return None
+    import numpy  # noqa: F401  (loads OpenBLAS, if numpy has it, before the maps are read)
+
+    try:
+        with open("/proc/self/maps") as maps:
+            paths = {line.split()[-1] for line in maps if "openblas" in line.rsplit("/", 1)[-1].lower()}
+    except OSError:
+        return None
+    for path in sorted(paths):
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        if hasattr(lib, "openblas_read_env") and hasattr(lib, "blas_thread_shutdown_"):
+            return lib
+    return None
+
+
+def set_blas_spin(exponent=DEFAULT_EXPONENT):
+    """Make OpenBLAS's idle threads sleep after 2^exponent cycles (4-30) from the next product on.
+
+    A value of OPENBLAS_THREAD_TIMEOUT that the user set in the environment wins: this then changes
+    nothing. Call it when no product is running (it stops OpenBLAS's threads). Returns whether the
+    setting took effect (False elsewhere than numpy's OpenBLAS on Linux).
+    """
+    if not (isinstance(exponent, int) and 4 <= exponent <= 30):
+        raise ValueError(f"set_blas_spin: exponent must be an integer from 4 to 30, got {exponent!r}")
+    if os.environ.get(VARIABLE):
+        return False
+    lib = _bundled_openblas()
+    if lib is None:
+        return False
+    os.environ[VARIABLE] = str(exponent)
+    try:
+        lib.openblas_read_env()  # OpenBLAS keeps its own copy of the value
+    finally:
+        del os.environ[VARIABLE]  # the user's environment as it was; child processes start with it
+    lib.blas_thread_shutdown_()  # the next product starts the threads, with the new timeout
+    return True

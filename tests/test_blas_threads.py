@@ -1,0 +1,97 @@
+"""OpenBLAS's idle spin set while Python runs: seen in the CPU time its threads burn after a product."""
+import os
+import time
+
+import numpy as np
+import pytest
+
+from minigan.train import blas_threads
+from minigan.train.blas_threads import VARIABLE, set_blas_spin
+
+
+def _has_openblas():
+    config = np.show_config(mode="dicts")
+    return "openblas" in config["Build Dependencies"]["blas"]["name"].lower()
+
+
+def _cpu_while_idle(seconds=0.2):
+    """CPU time (s) of this process's threads in the `seconds` right after a multi-threaded product:
+    the main thread sleeps, so it is the time OpenBLAS's idle threads spin."""
+    a = np.ones((512, 512), np.float32)
+    a @ a  # 134M multiply-adds: OpenBLAS runs them on all its threads
+    t0 = time.process_time()
+    time.sleep(seconds)
+    return time.process_time() - t0
+
+
+@pytest.fixture
+def no_user_value(monkeypatch):
+    monkeypatch.delenv(VARIABLE, raising=False)
+    yield
+    set_blas_spin()  # what training sets, whatever a test left
+
+
+def test_numpy_here_has_the_openblas_this_module_sets():
+    # numpy's wheels on Linux bundle OpenBLAS: there the setting must take effect, or the speed that
+    # README's "Speed" quotes is not what a run gets.
+    assert _has_openblas() and os.uname().sysname == "Linux", "the tests assume numpy's Linux wheel"
+    assert blas_threads._bundled_openblas() is not None
+
+
+def test_the_idle_threads_spin_as_long_as_they_are_told(no_user_value):
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip("one core: OpenBLAS starts no idle threads to watch")
+    assert set_blas_spin(28)  # OpenBLAS's own value: ~0.13 s at 2 GHz, more than half the sleep
+    spun_long = [_cpu_while_idle() for _ in range(3)]
+    assert set_blas_spin(22)  # ~2 ms
+    spun_short = [_cpu_while_idle() for _ in range(3)]
+    assert min(spun_long) > 0.05, (spun_long, spun_short)
+    assert max(spun_short) < 0.03, (spun_long, spun_short)
+
+
+def test_products_give_the_same_bits_whatever_the_spin(no_user_value):
+    rng = np.random.default_rng(0)
+    a = rng.standard_normal((300, 700)).astype(np.float32)
+    b = rng.standard_normal((700, 900)).astype(np.float32)
+    set_blas_spin(28)
+    before = a @ b
+    set_blas_spin(22)
+    assert np.array_equal(a @ b, before)
+
+
+def test_a_value_in_the_environment_wins(monkeypatch):
+    monkeypatch.setenv(VARIABLE, "26")
+    called = []
+    monkeypatch.setattr(blas_threads, "_bundled_openblas", lambda: called.append(1))
+    assert set_blas_spin(22) is False
+    assert called == [] and os.environ[VARIABLE] == "26"
+
+
+def test_the_environment_is_left_as_it_was(no_user_value):
+    assert set_blas_spin(22)
+    assert VARIABLE not in os.environ
+
+
+@pytest.mark.parametrize("exponent", [3, 31, 22.0, "22", None])
+def test_an_exponent_outside_openblas_range_is_refused(exponent):
+    with pytest.raises(ValueError, match="exponent must be an integer from 4 to 30"):
+        set_blas_spin(exponent)
+
+
+def test_elsewhere_than_numpy_openblas_it_does_nothing(monkeypatch, no_user_value):
+    monkeypatch.setattr(blas_threads, "_bundled_openblas", lambda: None)
+    assert set_blas_spin(22) is False
+    assert VARIABLE not in os.environ
+
+
+def test_training_sets_it(no_user_value, tmp_path):
+    from minigan.data.prepare import prepare_synthetic
+    from minigan.train import get_preset, train
+
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip("one core: OpenBLAS starts no idle threads to watch")
+    data = prepare_synthetic(n_per_class=2, actions=(8, 23), progress=False)
+    config = get_preset("tiny", dim_z=8, width=8, d_width=2, batch_size=2, epochs=1, seed=0, sample_every=0)
+    assert set_blas_spin(28)
+    train(config, data, tmp_path / "run", progress=False)
+    assert max(_cpu_while_idle() for _ in range(2)) < 0.03  # the run left OpenBLAS at 2^22
