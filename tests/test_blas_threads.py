@@ -1,5 +1,6 @@
 """OpenBLAS's idle spin set while Python runs: seen in the CPU time its threads burn after a product."""
 import os
+import sys
 import time
 
 import numpy as np
@@ -31,16 +32,24 @@ def no_user_value(monkeypatch):
     set_blas_spin()  # what training sets, whatever a test left
 
 
-def test_numpy_here_has_the_openblas_this_module_sets():
+def _needs_openblas_threads():
+    if blas_threads._bundled_openblas() is None:  # never on Linux with numpy's OpenBLAS (test above)
+        pytest.skip("numpy has no OpenBLAS of its own here")
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip("one core: OpenBLAS starts no idle threads to watch")
+
+
+def test_numpy_openblas_on_linux_is_found_and_elsewhere_nothing_is_set(no_user_value):
     # numpy's wheels on Linux bundle OpenBLAS: there the setting must take effect, or the speed that
     # README's "Speed" quotes is not what a run gets.
-    assert _has_openblas() and os.uname().sysname == "Linux", "the tests assume numpy's Linux wheel"
-    assert blas_threads._bundled_openblas() is not None
+    if _has_openblas() and sys.platform.startswith("linux"):
+        assert blas_threads._bundled_openblas() is not None
+    else:
+        assert set_blas_spin() is False
 
 
 def test_the_idle_threads_spin_as_long_as_they_are_told(no_user_value):
-    if len(os.sched_getaffinity(0)) < 2:
-        pytest.skip("one core: OpenBLAS starts no idle threads to watch")
+    _needs_openblas_threads()
     assert set_blas_spin(28)  # OpenBLAS's own value: ~0.13 s at 2 GHz, more than half the sleep
     spun_long = [_cpu_while_idle() for _ in range(3)]
     assert set_blas_spin(22)  # ~2 ms
@@ -50,6 +59,7 @@ def test_the_idle_threads_spin_as_long_as_they_are_told(no_user_value):
 
 
 def test_products_give_the_same_bits_whatever_the_spin(no_user_value):
+    _needs_openblas_threads()
     rng = np.random.default_rng(0)
     a = rng.standard_normal((300, 700)).astype(np.float32)
     b = rng.standard_normal((700, 900)).astype(np.float32)
@@ -68,6 +78,7 @@ def test_a_value_in_the_environment_wins(monkeypatch):
 
 
 def test_the_environment_is_left_as_it_was(no_user_value):
+    _needs_openblas_threads()
     assert set_blas_spin(22)
     assert VARIABLE not in os.environ
 
@@ -88,8 +99,7 @@ def test_training_sets_it(no_user_value, tmp_path):
     from minigan.data.prepare import prepare_synthetic
     from minigan.train import get_preset, train
 
-    if len(os.sched_getaffinity(0)) < 2:
-        pytest.skip("one core: OpenBLAS starts no idle threads to watch")
+    _needs_openblas_threads()
     data = prepare_synthetic(n_per_class=2, actions=(8, 23), progress=False)
     config = get_preset("tiny", dim_z=8, width=8, d_width=2, batch_size=2, epochs=1, seed=0, sample_every=0)
     assert set_blas_spin(28)

@@ -14,6 +14,8 @@ import ctypes
 import os
 import sys
 
+import numpy as np  # noqa: F401  (loads numpy's OpenBLAS before this module looks for it)
+
 VARIABLE = "OPENBLAS_THREAD_TIMEOUT"
 # 2^22 cycles (~2 ms at 2 GHz): a `paper` step 0.93x its time with OpenBLAS's 2^28, the `tiny`
 # step 0.98x (medians of turns in one process, two threads, Intel Xeon; README, "Speed").
@@ -25,8 +27,6 @@ def _bundled_openblas():
     (Linux only), with the two functions this module calls."""
     if not sys.platform.startswith("linux"):
         return None
-    import numpy  # noqa: F401  (loads OpenBLAS, if numpy has it, before the maps are read)
-
     try:
         with open("/proc/self/maps") as maps:
             paths = {line.split()[-1] for line in maps if "openblas" in line.rsplit("/", 1)[-1].lower()}
