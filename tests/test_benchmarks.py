@@ -83,3 +83,22 @@ def test_profile_step_times_the_tiny_presets_own_step():
     assert kinds["G.kinematic"] == "KinematicOutput" and kinds["D.embed"] == "ClassProjection"
     assert all(f >= 0 and b >= 0 for _, _, f, b in rows[:-1]) and step_ms > 0
     assert math.isclose(sum(f + b for _, _, f, b in rows), step_ms, rel_tol=1e-9)
+
+
+def test_bench_spin_times_each_exponent_in_every_round(monkeypatch):
+    bench_spin = importlib.import_module("bench_spin")
+    from minigan.train import presets
+
+    real = presets.get_preset
+    small = dict(dim_z=4, width=8, d_width=2, batch_size=4)
+    monkeypatch.setattr(presets, "get_preset", lambda name, **kw: real(name, **{**small, **kw}))
+    monkeypatch.delenv("OPENBLAS_THREAD_TIMEOUT", raising=False)
+    times = bench_spin.rounds_of_turns("tiny", rounds=2, steps=1, exponents=[28, 22], settle_s=0.0)
+    assert sorted(times) == [22, 28] and all(len(v) == 2 and _positive_times(v) for v in times.values())
+
+
+def test_bench_spin_explains_itself():
+    script = ROOT / "benchmarks" / "bench_spin.py"
+    shown = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True,
+                           timeout=60)
+    assert shown.returncode == 0 and "--exponents" in shown.stdout and "2^exponent" in shown.stdout
