@@ -33,7 +33,7 @@ def no_user_value(monkeypatch):
 
 
 def _needs_openblas_threads():
-    if blas_threads._bundled_openblas() is None:  # never on Linux with numpy's OpenBLAS (test above)
+    if not blas_threads.loaded_openblas():  # never on Linux with numpy's OpenBLAS (test above)
         pytest.skip("numpy has no OpenBLAS of its own here")
     if len(os.sched_getaffinity(0)) < 2:
         pytest.skip("one core: OpenBLAS starts no idle threads to watch")
@@ -43,7 +43,7 @@ def test_numpy_openblas_on_linux_is_found_and_elsewhere_nothing_is_set(no_user_v
     # numpy's wheels on Linux bundle OpenBLAS: there the setting must take effect, or the speed that
     # README's "Speed" quotes is not what a run gets.
     if _has_openblas() and sys.platform.startswith("linux"):
-        assert blas_threads._bundled_openblas() is not None
+        assert blas_threads.loaded_openblas()
     else:
         assert set_blas_spin() is False
 
@@ -72,7 +72,7 @@ def test_products_give_the_same_bits_whatever_the_spin(no_user_value):
 def test_a_value_in_the_environment_wins(monkeypatch):
     monkeypatch.setenv(VARIABLE, "26")
     called = []
-    monkeypatch.setattr(blas_threads, "_bundled_openblas", lambda: called.append(1))
+    monkeypatch.setattr(blas_threads, "loaded_openblas", lambda: called.append(1))
     assert set_blas_spin(22) is False
     assert called == [] and os.environ[VARIABLE] == "26"
 
@@ -90,7 +90,7 @@ def test_an_exponent_outside_openblas_range_is_refused(exponent):
 
 
 def test_elsewhere_than_numpy_openblas_it_does_nothing(monkeypatch, no_user_value):
-    monkeypatch.setattr(blas_threads, "_bundled_openblas", lambda: None)
+    monkeypatch.setattr(blas_threads, "loaded_openblas", lambda: [])
     assert set_blas_spin(22) is False
     assert VARIABLE not in os.environ
 

@@ -17,49 +17,53 @@ import sys
 import numpy as np  # noqa: F401  (loads numpy's OpenBLAS before this module looks for it)
 
 VARIABLE = "OPENBLAS_THREAD_TIMEOUT"
-# 2^22 cycles (~2 ms at 2 GHz): a `paper` step 0.93x its time with OpenBLAS's 2^28, the `tiny`
-# step 0.98x (medians of turns in one process, two threads, Intel Xeon; README, "Speed").
+# 2^22 cycles (~2 ms at 2 GHz): a `paper` step 0.92-0.93x its time with OpenBLAS's 2^28, the `tiny`
+# step 0.96-1.04x (turns in one process, two threads, Intel Xeon: `benchmarks/bench_spin.py`).
 DEFAULT_EXPONENT = 22
 
 
-def _bundled_openblas():
-    """numpy's OpenBLAS as a ctypes library, or None: found among the files this process has mapped
-    (Linux only), with the two functions this module calls."""
+def loaded_openblas():
+    """Every OpenBLAS this process has loaded that exports the two functions this module calls, as
+    ctypes libraries (numpy's; scipy's too, once scipy.linalg is imported): Linux only, else []."""
     if not sys.platform.startswith("linux"):
-        return None
+        return []
     try:
         with open("/proc/self/maps") as maps:
             paths = {line.split()[-1] for line in maps if "openblas" in line.rsplit("/", 1)[-1].lower()}
     except OSError:
-        return None
+        return []
+    libs = []
     for path in sorted(paths):
         try:
             lib = ctypes.CDLL(path)
         except OSError:
             continue
         if hasattr(lib, "openblas_read_env") and hasattr(lib, "blas_thread_shutdown_"):
-            return lib
-    return None
+            libs.append(lib)
+    return libs
 
 
 def set_blas_spin(exponent=DEFAULT_EXPONENT):
     """Make OpenBLAS's idle threads sleep after 2^exponent cycles (4-30) from the next product on.
 
     A value of OPENBLAS_THREAD_TIMEOUT that the user set in the environment wins: this then changes
-    nothing. Call it when no product is running (it stops OpenBLAS's threads). Returns whether the
-    setting took effect (False elsewhere than numpy's OpenBLAS on Linux).
+    nothing. Call it when no product is running (it stops OpenBLAS's threads). Every OpenBLAS loaded
+    so far gets it: numpy's, and scipy's own (its linear algebra) if scipy.linalg is imported. Returns
+    whether the setting took effect (False elsewhere than an OpenBLAS of numpy's wheels on Linux).
     """
     if not (isinstance(exponent, int) and 4 <= exponent <= 30):
         raise ValueError(f"set_blas_spin: exponent must be an integer from 4 to 30, got {exponent!r}")
     if os.environ.get(VARIABLE):
         return False
-    lib = _bundled_openblas()
-    if lib is None:
+    libs = loaded_openblas()
+    if not libs:
         return False
     os.environ[VARIABLE] = str(exponent)
     try:
-        lib.openblas_read_env()  # OpenBLAS keeps its own copy of the value
+        for lib in libs:
+            lib.openblas_read_env()  # OpenBLAS keeps its own copy of the value
     finally:
         del os.environ[VARIABLE]  # the user's environment as it was; child processes start with it
-    lib.blas_thread_shutdown_()  # the next product starts the threads, with the new timeout
+    for lib in libs:
+        lib.blas_thread_shutdown_()  # the next product starts the threads, with the new timeout
     return True
