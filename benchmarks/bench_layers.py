@@ -88,44 +88,70 @@ def _turn(fwd, bwd, bwd_setup, calls, warm_s=WARM_S):
     return f, b
 
 
-def bench_layer(torch, name, args, kwargs, shape, repeats, settle_s=SETTLE_S, turn_s=TURN_S):
-    """Medians (minigan fwd, torch fwd, minigan bwd, torch bwd) in ms over `repeats` rounds of turns."""
-    rng = np.random.default_rng(0)
-    x = rng.standard_normal(shape).astype(np.float32)
-    ours, theirs = _pair(torch, name, args, kwargs)
-    dy = rng.standard_normal(ours(x).shape).astype(np.float32)
-    tx = torch.from_numpy(x).requires_grad_(True)
-    tdy = torch.from_numpy(dy)
+class LayerTurns:
+    """One layer case, minigan's module and torch's with the same weights, input and upstream gradient,
+    timed one round of turns at a time (`round`); `medians` of the rounds after the first."""
 
-    state = {}
+    def __init__(self, torch, name, args, kwargs, shape):
+        rng = np.random.default_rng(0)
+        self.x = rng.standard_normal(shape).astype(np.float32)
+        self.ours, self.theirs = _pair(torch, name, args, kwargs)
+        with torch.no_grad():  # the output's shape from torch: a forward of ours would keep its cache
+            out_shape = tuple(self.theirs(torch.from_numpy(self.x)).shape)
+        self.dy = rng.standard_normal(out_shape).astype(np.float32)
+        self.tx = torch.from_numpy(self.x).requires_grad_(True)
+        self.tdy = torch.from_numpy(self.dy)
+        self.torch, self.state = torch, {}
+        self.times = [[[], []], [[], []]]  # side -> (forward times, backward times)
+        self.calls, self.rounds = 1, 0
 
-    def torch_setup():
-        tx.grad = None
-        theirs.zero_grad(set_to_none=True)
-        state["y"] = theirs(tx)
+    def _sides(self):
+        ours, theirs, state, torch = self.ours, self.theirs, self.state, self.torch
 
-    def torch_fwd():
-        with torch.no_grad():
-            theirs(tx)
+        def torch_setup():
+            self.tx.grad = None
+            theirs.zero_grad(set_to_none=True)
+            state["y"] = theirs(self.tx)
 
-    sides = [(lambda: ours(x), lambda: ours.backward(dy), lambda: ours(x)),
-             (torch_fwd, lambda: state["y"].backward(tdy), torch_setup)]
-    times = [[[], []], [[], []]]  # side -> (forward times, backward times)
-    calls, longest = 1, 0.0
-    for r in range(repeats + 1):
-        order = (0, 1) if r % 2 == 0 else (1, 0)  # neither side always goes first
-        for side in order:
+        def torch_fwd():
+            with torch.no_grad():
+                theirs(self.tx)
+
+        return [(lambda: ours(self.x), lambda: ours.backward(self.dy), lambda: ours(self.x)),
+                (torch_fwd, lambda: state["y"].backward(self.tdy), torch_setup)]
+
+    def round(self, settle_s=SETTLE_S, turn_s=TURN_S):
+        """Both sides' turns, each after a pause of `settle_s`; the first round warms up caches and
+        allocators and sets how many calls a turn times (as many as fit in `turn_s` for a fast layer)."""
+        sides, longest = self._sides(), 0.0
+        for side in ((0, 1) if self.rounds % 2 == 0 else (1, 0)):  # neither side always goes first
             time.sleep(settle_s)
             t0 = time.perf_counter()
-            f, b = _turn(*sides[side], calls)
+            f, b = _turn(*sides[side], self.calls)
             longest = max(longest, time.perf_counter() - t0)
-            if r:  # the first round warms up caches and allocators
-                times[side][0] += f
-                times[side][1] += b
-        if r == 0:  # a fast layer times more calls a turn, as many as fit in `turn_s`
-            calls = int(min(MAX_CALLS, max(1, turn_s // max(longest, 1e-9))))
-    (of, ob), (tf, tb) = times
-    return tuple(float(np.median(t)) for t in (of, tf, ob, tb))  # ours fwd, torch fwd, ours bwd, torch bwd
+            if self.rounds:
+                self.times[side][0] += f
+                self.times[side][1] += b
+        if self.rounds == 0:
+            self.calls = int(min(MAX_CALLS, max(1, turn_s // max(longest, 1e-9))))
+        self.rounds += 1
+        self.tx.grad = None  # between rounds a case keeps its input and upstream gradient only
+        self.theirs.zero_grad(set_to_none=True)
+        self.state.clear()
+
+    def medians(self):
+        """(minigan fwd, torch fwd, minigan bwd, torch bwd) in ms: medians over the timed rounds."""
+        (of, ob), (tf, tb) = self.times
+        return tuple(float(np.median(t)) for t in (of, tf, ob, tb))
+
+
+def bench_layer(torch, name, args, kwargs, shape, repeats, settle_s=SETTLE_S, turn_s=TURN_S):
+    """Medians (minigan fwd, torch fwd, minigan bwd, torch bwd) in ms over `repeats` rounds of turns,
+    one after another."""
+    case = LayerTurns(torch, name, args, kwargs, shape)
+    for _ in range(repeats + 1):
+        case.round(settle_s, turn_s)
+    return case.medians()
 
 
 def heaviest_memory():
@@ -161,7 +187,9 @@ def heaviest_memory():
     return label, shape, peak_rss_mb(ours), peak_rss_mb(theirs)
 
 
-def run(torch, repeats=7, progress=print):
+def run(torch, repeats=7, progress=print, cases=None, settle_s=SETTLE_S, turn_s=TURN_S):
+    """Rows (label, name, args, shape, minigan fwd, torch fwd, minigan bwd, torch bwd) of `cases`
+    (default: CASES), the medians of `repeats` rounds after a warm-up round."""
     from minigan.train.blas_threads import set_blas_spin
     from minigan.train.trainer import reuse_large_buffers
 
@@ -169,8 +197,14 @@ def run(torch, repeats=7, progress=print):
     # in on first touch, a cost training does not pay and the elementwise layers' times are mostly.
     reuse_large_buffers()
     set_blas_spin()  # and OpenBLAS's idle threads sleep soon after a product, as in training
-    rows = []
-    for label, name, args, kwargs, shape in CASES:
-        progress(f"  {label} {name}{args} on {shape}")
-        rows.append((label, name, args, shape) + bench_layer(torch, name, args, kwargs, shape, repeats))
-    return rows
+    # The rounds go over all the layers in turn, so a layer's rounds are spread over the whole run:
+    # a minute of load from elsewhere on a shared machine then lands in a round or two of every
+    # layer, which the medians drop, and not in all the rounds of the few layers timed in it.
+    chosen = CASES if cases is None else cases
+    turns = [LayerTurns(torch, name, args, kwargs, shape) for _, name, args, kwargs, shape in chosen]
+    for r in range(repeats + 1):
+        progress(f"  round {r} of {repeats}" + (" (warm-up)" if r == 0 else ""))
+        for case in turns:
+            case.round(settle_s, turn_s)
+    return [(label, name, args, shape) + case.medians()
+            for (label, name, args, _, shape), case in zip(chosen, turns)]

@@ -44,7 +44,9 @@ def turns_text():
     import bench_layers
 
     return (f"each side's turn after a {bench_layers.SETTLE_S:g} s pause, in which the other side's idle "
-            f"threads stop spinning; a layer of a few ms times up to {bench_layers.MAX_CALLS} calls a turn")
+            f"threads stop spinning; a layer of a few ms times up to {bench_layers.MAX_CALLS} calls a turn, "
+            "and the layer table's rounds go over all its layers in turn, so that each layer's rounds are "
+            "spread over the whole run")
 
 
 def layer_section(torch, repeats):

@@ -102,3 +102,20 @@ def test_bench_spin_explains_itself():
     shown = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True,
                            timeout=60)
     assert shown.returncode == 0 and "--exponents" in shown.stdout and "2^exponent" in shown.stdout
+
+
+def test_the_layer_table_spreads_each_layers_rounds_over_the_run(torch, monkeypatch):
+    # Round r of every layer before round r + 1 of any: a burst of load elsewhere lands in a round of
+    # many layers (which their medians drop), not in all the rounds of one.
+    cases = [("a", "ReLU", (), {}, (2, 3, 4, 4)), ("b", "LeakyReLU", (0.2,), {}, (2, 3, 4, 4))]
+    seen = []
+    real_round = bench_layers.LayerTurns.round
+
+    def recording_round(self, *args, **kwargs):
+        seen.append((type(self.ours).__name__, self.rounds))
+        return real_round(self, *args, **kwargs)
+
+    monkeypatch.setattr(bench_layers.LayerTurns, "round", recording_round)
+    rows = bench_layers.run(torch, repeats=2, progress=lambda _: None, cases=cases, settle_s=0.0, turn_s=0.0)
+    assert seen == [(name, r) for r in range(3) for name in ("ReLU", "LeakyReLU")]
+    assert [r[0] for r in rows] == ["a", "b"] and all(_positive_times(r[4:]) for r in rows)
