@@ -79,11 +79,11 @@ def test_a_value_in_the_environment_wins(monkeypatch):
 
 def test_the_environment_is_left_as_it_was(no_user_value):
     _needs_openblas_threads()
-    assert set_blas_spin(22)
+    assert set_blas_spin(np.int64(22))  # a numpy integer is an exponent too
     assert VARIABLE not in os.environ
 
 
-@pytest.mark.parametrize("exponent", [3, 31, 22.0, "22", None])
+@pytest.mark.parametrize("exponent", [3, 31, 22.0, "22", None, True])
 def test_an_exponent_outside_openblas_range_is_refused(exponent):
     with pytest.raises(ValueError, match="exponent must be an integer from 4 to 30"):
         set_blas_spin(exponent)

@@ -14,7 +14,7 @@ import ctypes
 import os
 import sys
 
-import numpy as np  # noqa: F401  (loads numpy's OpenBLAS before this module looks for it)
+import numpy as np  # loads numpy's OpenBLAS before this module looks for it
 
 VARIABLE = "OPENBLAS_THREAD_TIMEOUT"
 # 2^22 cycles (~2 ms at 2 GHz): a `paper` step 0.92-0.93x its time with OpenBLAS's 2^28, the `tiny`
@@ -51,7 +51,7 @@ def set_blas_spin(exponent=DEFAULT_EXPONENT):
     so far gets it: numpy's, and scipy's own (its linear algebra) if scipy.linalg is imported. Returns
     whether the setting took effect (False elsewhere than an OpenBLAS of numpy's wheels on Linux).
     """
-    if not (isinstance(exponent, int) and 4 <= exponent <= 30):
+    if isinstance(exponent, bool) or not (isinstance(exponent, (int, np.integer)) and 4 <= exponent <= 30):
         raise ValueError(f"set_blas_spin: exponent must be an integer from 4 to 30, got {exponent!r}")
     if os.environ.get(VARIABLE):
         return False
