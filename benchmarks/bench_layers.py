@@ -190,13 +190,13 @@ def heaviest_memory():
 def run(torch, repeats=7, progress=print, cases=None, settle_s=SETTLE_S, turn_s=TURN_S):
     """Rows (label, name, args, shape, minigan fwd, torch fwd, minigan bwd, torch bwd) of `cases`
     (default: CASES), the medians of `repeats` rounds after a warm-up round."""
-    from minigan.train.blas_threads import set_blas_spin
+    from minigan.train.blas_threads import set_blas_spin, training_spin
     from minigan.train.trainer import reuse_large_buffers
 
     # As `minigan train` does: without it every large np.empty is a fresh mapping whose pages fault
     # in on first touch, a cost training does not pay and the elementwise layers' times are mostly.
     reuse_large_buffers()
-    set_blas_spin()  # and OpenBLAS's idle threads sleep soon after a product, as in training
+    set_blas_spin(training_spin("paper"))  # the paper's shapes: as the paper's training sets it
     # The rounds go over all the layers in turn, so a layer's rounds are spread over the whole run:
     # a minute of load from elsewhere on a shared machine then lands in a round or two of every
     # layer, which the medians drop, and not in all the rounds of the few layers timed in it.

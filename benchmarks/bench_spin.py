@@ -7,7 +7,7 @@ One process, one trainer (the preset's own step, `GANTrainer.step`, at its batch
 times `--steps` steps at each exponent (`minigan/train/blas_threads.py`: the threads sleep after
 2^exponent cycles), the exponents in a rotated order each round, each after a 0.3 s pause. The
 ratios are to the first exponent's time in the same round, so the machine's drift between rounds
-cancels; their median over the rounds is the number to quote. minigan's training sets 2^22.
+cancels; their median over the rounds is the number to quote. minigan trains the paper's model at 2^22.
 """
 import argparse
 import time
@@ -20,7 +20,7 @@ SETTLE_S = 0.3
 
 def rounds_of_turns(preset, rounds, steps, exponents, settle_s=SETTLE_S):
     """{exponent: [median ms of its `steps` steps, one per round]}, the exponents taking turns."""
-    from minigan.train.blas_threads import set_blas_spin
+    from minigan.train.blas_threads import set_blas_spin, training_spin
     from minigan.train.loop import GANTrainer, reuse_large_buffers
     from minigan.train.presets import get_preset
 
@@ -45,7 +45,7 @@ def rounds_of_turns(preset, rounds, steps, exponents, settle_s=SETTLE_S):
                 trainer.step(x, y)
                 step_ms.append((time.perf_counter() - t0) * 1e3)
             times[e].append(float(np.median(step_ms)))
-    set_blas_spin()  # back to what training sets
+    set_blas_spin(training_spin(preset))  # back to what training sets
     return times
 
 

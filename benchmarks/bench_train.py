@@ -49,12 +49,12 @@ def bench_preset(torch, name, repeats, batch=64, num_classes=60, settle_s=SETTLE
     from minigan.models.torch_twin import twin_of
     from minigan.nn import BCELoss
     from minigan.optim import Adam
-    from minigan.train.blas_threads import set_blas_spin
+    from minigan.train.blas_threads import set_blas_spin, training_spin
     from minigan.train.loop import build_models, reuse_large_buffers, train_step
     from minigan.train.presets import get_preset
 
     reuse_large_buffers()  # as `minigan train` does; the allocator setting serves torch alike
-    set_blas_spin()  # as `minigan train` does (torch's products do not run on OpenBLAS)
+    set_blas_spin(training_spin(name))  # as `minigan train` does (torch's products do not run on OpenBLAS)
     config = get_preset(name, **overrides)
     rng = np.random.default_rng(0)
     G, D = build_models(config, num_classes, rng)
@@ -122,7 +122,8 @@ def step_memory(preset="paper", batch=64, num_classes=60):
     )
     ours = setup + (
         "    reuse_large_buffers()  # as minigan train does\n"
-        "    from minigan.train.blas_threads import set_blas_spin; set_blas_spin()\n"
+        "    from minigan.train.blas_threads import set_blas_spin, training_spin\n"
+        f"    set_blas_spin(training_spin({preset!r}))  # as minigan train does\n"
         "    og, od = Adam(G.parameters()), Adam(D.parameters())\n"
         "    run = lambda: train_step(G, D, og, od, BCELoss(), x, y, z)\n"
         "def work():\n"
@@ -143,7 +144,8 @@ def step_memory(preset="paper", batch=64, num_classes=60):
 
 
 # OpenBLAS's idle threads spin for 2^28 cycles after each product unless told otherwise; minigan's
-# training tells them 2^22 (`minigan/train/blas_threads.py`), and a value in the environment wins.
+# training of the paper's model tells them 2^22 (`minigan/train/blas_threads.py`), and a value in the
+# environment wins.
 # run.py times the `paper` step once more in a child process started with OpenBLAS's own value.
 THREAD_TIMEOUT = 28
 

@@ -62,8 +62,8 @@ def profile(preset="paper", steps=3, batch=None, num_classes=None):
     except ImportError:
         pass
     try:  # as `minigan train` does since the code after 5b6ba67
-        from minigan.train.blas_threads import set_blas_spin
-        set_blas_spin()
+        from minigan.train.blas_threads import set_blas_spin, training_spin
+        set_blas_spin(training_spin(preset))
     except ImportError:
         pass
 

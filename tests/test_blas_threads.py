@@ -95,13 +95,21 @@ def test_elsewhere_than_numpy_openblas_it_does_nothing(monkeypatch, no_user_valu
     assert VARIABLE not in os.environ
 
 
-def test_training_sets_it(no_user_value, tmp_path):
+@pytest.mark.parametrize("preset, before, spins", [("paper", 28, False), ("tiny", 22, True)])
+def test_training_sets_it_for_the_papers_model_and_openblas_own_otherwise(no_user_value, tmp_path, preset,
+                                                                          before, spins):
     from minigan.data.prepare import prepare_synthetic
     from minigan.train import get_preset, train
 
     _needs_openblas_threads()
     data = prepare_synthetic(n_per_class=2, actions=(8, 23), progress=False)
-    config = get_preset("tiny", dim_z=8, width=8, d_width=2, batch_size=2, epochs=1, seed=0, sample_every=0)
-    assert set_blas_spin(28)
+    config = get_preset(preset, dim_z=8, width=8, d_width=2, batch_size=2, epochs=1, seed=0, sample_every=0)
+    assert set_blas_spin(before)
     train(config, data, tmp_path / "run", progress=False)
-    assert max(_cpu_while_idle() for _ in range(2)) < 0.03  # the run left OpenBLAS at 2^22
+    spun = [_cpu_while_idle() for _ in range(2)]
+    assert (min(spun) > 0.05) if spins else (max(spun) < 0.03), spun
+
+
+def test_training_spin_is_the_default_for_the_paper_only():
+    assert blas_threads.training_spin("paper") == blas_threads.DEFAULT_EXPONENT == 22
+    assert blas_threads.training_spin("tiny") == blas_threads.OPENBLAS_EXPONENT == 28

@@ -17,9 +17,18 @@ import sys
 import numpy as np  # loads numpy's OpenBLAS before this module looks for it
 
 VARIABLE = "OPENBLAS_THREAD_TIMEOUT"
-# 2^22 cycles (~2 ms at 2 GHz): a `paper` step 0.92-0.93x its time with OpenBLAS's 2^28, the `tiny`
-# step 0.96-1.04x (turns in one process, two threads, Intel Xeon: `benchmarks/bench_spin.py`).
+# 2^22 cycles (~2 ms at 2 GHz): a `paper` step 0.92-0.93x its time with OpenBLAS's 2^28 (turns in
+# one process, two threads, Intel Xeon: `benchmarks/bench_spin.py`).
 DEFAULT_EXPONENT = 22
+OPENBLAS_EXPONENT = 28  # OpenBLAS's own (its THREAD_TIMEOUT at build time)
+
+
+def training_spin(preset):
+    """The exponent training sets for a run of `preset`: DEFAULT_EXPONENT for "paper", OpenBLAS's own
+    for the others. The `tiny` step's products are small and many, and it pays for waking the threads
+    about what it gains on the passes: 0.96-1.06x its time at 2^22 in four runs of turns, the slower
+    ones on a loaded machine."""
+    return DEFAULT_EXPONENT if preset == "paper" else OPENBLAS_EXPONENT
 
 
 def loaded_openblas():

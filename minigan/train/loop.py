@@ -20,7 +20,7 @@ from minigan import logs, viz
 from minigan.data.codec import Codec
 from minigan.files import remove_stale_temp_files
 from minigan.train import checkpoint as ckpt_io
-from minigan.train.blas_threads import set_blas_spin
+from minigan.train.blas_threads import set_blas_spin, training_spin
 from minigan.train.build import build_generator, build_models, load_generator, load_training_data
 from minigan.train.divergence import DivergenceGuard
 from minigan.train.interrupt import deferred_interrupt
@@ -66,11 +66,12 @@ def train(config, dataset, out, *, resume=False, evaluator=None, on_step=None, p
     path = ckpt_io.checkpoint_path(out)
     codec = Codec.of(dataset)
     reuse_large_buffers()  # every step frees and allocates the same large arrays: keep them mapped
-    set_blas_spin()  # OpenBLAS's idle threads sleep soon, leaving the cores to the element-wise passes
     remove_stale_temp_files(path)  # left by a checkpoint write that was killed
     trainer = _open_run(config, dataset, out, path, codec, resume)
     guard = DivergenceGuard()
     config = trainer.config
+    # The paper's model: OpenBLAS's idle threads sleep soon, leaving the cores to the element-wise passes.
+    set_blas_spin(training_spin(config.preset))
     images, labels = _training_arrays(dataset, config)
     n_batches = len(images) // config.batch_size  # drop_last: BatchNorm needs more than one sample
 
