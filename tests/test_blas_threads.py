@@ -29,11 +29,11 @@ def _cpu_while_idle(seconds=0.2):
 def no_user_value(monkeypatch):
     monkeypatch.delenv(VARIABLE, raising=False)
     yield
-    set_blas_spin()  # what training sets, whatever a test left
+    set_blas_spin()  # what the paper preset's training sets, whatever a test left
 
 
 def _needs_openblas_threads():
-    if not blas_threads.loaded_openblas():  # never on Linux with numpy's OpenBLAS (test above)
+    if not blas_threads.loaded_openblas():  # never on Linux with numpy's OpenBLAS (the first test)
         pytest.skip("numpy has no OpenBLAS of its own here")
     if len(os.sched_getaffinity(0)) < 2:
         pytest.skip("one core: OpenBLAS starts no idle threads to watch")
@@ -50,12 +50,14 @@ def test_numpy_openblas_on_linux_is_found_and_elsewhere_nothing_is_set(no_user_v
 
 def test_the_idle_threads_spin_as_long_as_they_are_told(no_user_value):
     _needs_openblas_threads()
-    assert set_blas_spin(28)  # OpenBLAS's own value: ~0.13 s at 2 GHz, more than half the sleep
+    # OpenBLAS counts the time in the CPU's time-stamp cycles: 2^28 is ~0.13 s at 2 GHz, 54 ms at 5 GHz;
+    # 2^22 is 1-2 ms. The bounds between them hold on any clock up to 6 GHz.
+    assert set_blas_spin(28)
     spun_long = [_cpu_while_idle() for _ in range(3)]
     assert set_blas_spin(22)  # ~2 ms
     spun_short = [_cpu_while_idle() for _ in range(3)]
-    assert min(spun_long) > 0.05, (spun_long, spun_short)
-    assert max(spun_short) < 0.03, (spun_long, spun_short)
+    assert min(spun_long) > 0.04, (spun_long, spun_short)
+    assert max(spun_short) < 0.02, (spun_long, spun_short)
 
 
 def test_products_give_the_same_bits_whatever_the_spin(no_user_value):
@@ -107,7 +109,7 @@ def test_training_sets_it_for_the_papers_model_and_openblas_own_otherwise(no_use
     assert set_blas_spin(before)
     train(config, data, tmp_path / "run", progress=False)
     spun = [_cpu_while_idle() for _ in range(2)]
-    assert (min(spun) > 0.05) if spins else (max(spun) < 0.03), spun
+    assert (min(spun) > 0.04) if spins else (max(spun) < 0.02), spun
 
 
 def test_training_spin_is_the_default_for_the_paper_only():
