@@ -13,9 +13,8 @@ import argparse
 import time
 
 import numpy as np
+from bench_layers import SETTLE_S  # the pause the other benchmarks take between turns
 from bench_train import _codec, preset_classes  # the benchmarks' codec: a kinematic output decodes with it
-
-SETTLE_S = 0.3
 
 
 def rounds_of_turns(preset, rounds, steps, exponents, settle_s=SETTLE_S):

@@ -143,10 +143,11 @@ def step_memory(preset="paper", batch=64, num_classes=60):
     return peak_rss_mb(ours), peak_rss_mb(theirs)
 
 
-# OpenBLAS's idle threads spin for 2^28 cycles after each product unless told otherwise; minigan's
-# training of the paper's model tells them 2^22 (`minigan/train/blas_threads.py`), and a value in the
-# environment wins.
-# run.py times the `paper` step once more in a child process started with OpenBLAS's own value.
+# minigan's training of the paper's model has OpenBLAS's idle threads sleep after 2^22 cycles
+# (`minigan/train/blas_threads.py`), and a value in the environment wins: run.py times the `paper`
+# step once more in a child process started with OpenBLAS's own value.
+# `blas_threads.OPENBLAS_EXPONENT`, as a number: profile_step.py imports this module on older code
+# too (`run.py --before-code`), which has no blas_threads.
 THREAD_TIMEOUT = 28
 
 

@@ -119,3 +119,9 @@ def test_the_layer_table_spreads_each_layers_rounds_over_the_run(torch, monkeypa
     rows = bench_layers.run(torch, repeats=2, progress=lambda _: None, cases=cases, settle_s=0.0, turn_s=0.0)
     assert seen == [(name, r) for r in range(3) for name in ("ReLU", "LeakyReLU")]
     assert [r[0] for r in rows] == ["a", "b"] and all(_positive_times(r[4:]) for r in rows)
+
+
+def test_the_extra_step_row_is_openblas_own_spin():
+    from minigan.train.blas_threads import OPENBLAS_EXPONENT
+
+    assert bench_train.THREAD_TIMEOUT == OPENBLAS_EXPONENT
