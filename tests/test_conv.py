@@ -7,6 +7,7 @@ import pytest
 import minigan.nn.functional._conv_by_samples as by_samples
 import minigan.nn.functional._conv_grid as conv_grid
 import minigan.nn.functional._conv_samples_last as samples_last
+import minigan.nn.functional._conv_winograd as winograd
 from minigan.nn import Conv2d, ConvTranspose2d, gradcheck, rel_error
 from minigan.nn.functional.conv import (
     conv2d_backward,
@@ -500,3 +501,118 @@ def test_tapwise_kernel_transforms_equal_the_one_transpose(rng, monkeypatch):
 
 def _pair_of(v):
     return v if isinstance(v, tuple) else (v, v)
+
+
+# -- G's 3x3 convolutions by Winograd's F(2x2, 3x3) (`_conv_winograd.py`) ------------------------
+
+# 3x3, stride 1, even outputs (the path's bounds): G's blocks (padding 0 on a reflection-padded
+# input), zero padding 1 and 2 with unequal H and W, a bias, one tile, batch 1.
+WINOGRAD_CASES = [
+    ((2, 4, 6, 6), 3, 3, 1, 0, False),
+    ((3, 4, 6, 8), 5, 3, 1, 1, True),
+    ((1, 3, 4, 10), 2, 3, 1, 2, False),
+    ((2, 2, 4, 4), 3, 3, 1, 0, True),
+    ((2, 5, 2, 2), 4, 3, 1, 1, False),
+]
+WINOGRAD_IDS = [f"{c[0]}-o{c[1]}-p{c[4]}-b{int(c[5])}" for c in WINOGRAD_CASES]
+
+
+@pytest.fixture
+def winograd_everywhere(monkeypatch):
+    """Every 3x3 stride-1 Conv2d with even outputs through Winograd's path, whatever its size, one
+    channel a block (every block boundary crossed); fails the test if the path was never taken."""
+    monkeypatch.setattr(winograd, "MIN_CHANNELS", 0)
+    monkeypatch.setattr(winograd, "MAX_OUT_PIXELS", 10 ** 9)
+    monkeypatch.setattr(winograd, "MIN_MULTIPLY_ADDS", 0.0)
+    monkeypatch.setattr(winograd, "_BLOCK_BYTES", 1)
+    taken = _count_calls(monkeypatch, winograd, "forward", "backward")
+    yield taken
+    assert "forward" in taken and "backward" in taken, "no convolution took Winograd's path"
+
+
+@pytest.mark.parametrize("case", WINOGRAD_CASES, ids=WINOGRAD_IDS)
+def test_winograd_matches_torch(case, rng, torch, winograd_everywhere):
+    test_matches_torch_float64(Conv2d, case, rng, torch)
+    test_matches_torch_float32(Conv2d, case, rng, torch)
+
+
+@pytest.mark.parametrize("case", WINOGRAD_CASES, ids=WINOGRAD_IDS)
+def test_winograd_gradcheck_and_naive(case, rng, winograd_everywhere):
+    test_gradcheck(Conv2d, case, rng)
+    test_conv2d_fast_equals_naive(case, rng)
+
+
+@pytest.mark.parametrize("case", WINOGRAD_CASES, ids=WINOGRAD_IDS)
+def test_winograd_unzeroed_buffers_are_written_before_they_are_read(case, rng, torch, winograd_everywhere,
+                                                                    monkeypatch):
+    # Every buffer made with `_empty` filled with NaN: a position read before it is written would
+    # reach the output or a gradient (the tiles' overlaps in the input gradient above all).
+    monkeypatch.setattr(winograd, "_empty", lambda shape, dtype: np.full(shape, np.nan, dtype=dtype))
+    test_matches_torch_float64(Conv2d, case, rng, torch)
+
+
+def test_winograd_skips_the_gradients_not_asked_for(rng, winograd_everywhere):
+    x = rng.standard_normal((4, 6, 8, 6)).astype(np.float32)  # float32: the same bits either way
+    out, cache = conv2d_forward(x, rng.standard_normal((5, 6, 3, 3)).astype(np.float32), None, 1, 1)
+    dout = rng.standard_normal(out.shape).astype(np.float32)
+    dx, dw, _ = conv2d_backward(dout, cache)
+    dx_only = conv2d_backward(dout, cache, weight_grad=False)
+    dw_only = conv2d_backward(dout, cache, input_grad=False)
+    np.testing.assert_array_equal(dx_only[0], dx)
+    np.testing.assert_array_equal(dw_only[1], dw)
+    assert dx_only[1] is None and dw_only[0] is None
+
+
+def test_winograd_transforms_are_each_others_adjoints(rng):
+    # <T a, b> = <a, T^T b> for the three transforms and their adjoints (the backward is built from
+    # them), at a grid with unequal tile counts, in float64.
+    g = conv_grid.make_grid((3, 4, 6, 10), (3, 3), (1, 1), (1, 1))  # grid 8x12: 3x5 tiles a sample
+    grid = rng.standard_normal((4, 8, 12, 3))
+    dV = rng.standard_normal((16, 4, 3 * 5 * 3))
+    assert np.isclose(np.vdot(winograd.input_transform(grid, g), dV),
+                      np.vdot(grid, winograd.input_transform_adjoint(dV, g)), rtol=1e-12)
+    M, dy = rng.standard_normal((16, 2, 45)), rng.standard_normal((2, 6 * 10 * 3))
+    assert np.isclose(np.vdot(winograd.output_transform(M, g), dy),
+                      np.vdot(M, winograd.output_transform_adjoint(dy, g)), rtol=1e-12)
+    w, dU = rng.standard_normal((2, 4, 3, 3)), rng.standard_normal((16, 2, 4))
+    assert np.isclose(np.vdot(winograd.kernel_transform(w), dU),
+                      np.vdot(w, winograd.kernel_transform_adjoint(dU)), rtol=1e-12)
+
+
+def test_winograd_float32_error_is_that_of_the_grid(rng):
+    # The transforms round in float32 too: at G's second block's channels (a smaller batch), the
+    # output's and the gradients' errors against float64 stay within 4x the grid's and 1e-5 relative.
+    x = rng.standard_normal((4, 256, 10, 10)).astype(np.float32)
+    w = (rng.standard_normal((32, 256, 3, 3)) / 48).astype(np.float32)
+    g = conv_grid.make_grid(x.shape, (3, 3), (1, 1), (0, 0))
+    out64, cache64 = conv2d_forward(x.astype(np.float64), w.astype(np.float64), None, 1, 0)
+    dout = rng.standard_normal(out64.shape).astype(np.float32)
+    dx64, dw64, _ = conv2d_backward(dout.astype(np.float64), cache64)
+    out_w, transformed = winograd.forward(x, w, g)
+    dx_w, dw_w = winograd.backward(dout, transformed, g)
+    out_g, cache_g = conv2d_forward(x, w, None, 1, 0)  # the grid: these are small for Winograd's bounds
+    dx_g, dw_g, _ = conv2d_backward(dout, cache_g)
+    for ours, grid, exact in [(out_w, out_g, out64), (dx_w, dx_g, dx64), (dw_w, dw_g, dw64)]:
+        assert ours.dtype == np.float32
+        assert rel_error(ours, exact) < 1e-5
+        assert np.abs(ours - exact).max() < 4 * np.abs(grid - exact).max()
+
+
+def test_winograd_serves_g_first_two_blocks_and_nothing_of_tiny():
+    # Where it pays (measured, the bounds' comment): G's Conv2d(512, 256, 3) on 8x8 outputs and
+    # Conv2d(256, 128, 3) on 16x16, at batch 64. The tiny preset's convolutions keep their paths,
+    # so its runs (the results tables, the shipped generator) train to the bits they were measured with.
+    def takes(x_shape, out_channels, kernel, stride, padding):
+        return winograd.suits(conv_grid.make_grid(x_shape, (kernel, kernel), (stride,) * 2, (padding,) * 2),
+                              out_channels)
+
+    assert takes((64, 512, 10, 10), 256, 3, 1, 0) and takes((64, 256, 18, 18), 128, 3, 1, 0)
+    assert not takes((64, 128, 34, 34), 64, 3, 1, 0)  # G's third block: 32x32 outputs, no faster
+    assert not takes((64, 128, 32, 32), 64, 3, 1, 1)  # the layer table's reference Conv2d
+    assert not takes((64, 64, 66, 66), 3, 3, 1, 0)  # G's last
+    assert not takes((64, 256, 8, 8), 512, 4, 2, 1)  # a 4x4 kernel, stride 2: D's
+    assert not takes((64, 256, 19, 19), 128, 3, 1, 0)  # odd outputs
+    tiny = [((32, 96, 10, 10), 48, 3, 1, 0), ((32, 48, 18, 18), 24, 3, 1, 0), ((32, 24, 34, 34), 12, 3, 1, 0),
+            ((32, 12, 66, 66), 3, 3, 1, 0), ((32, 3, 64, 64), 8, 4, 2, 1), ((32, 8, 32, 32), 16, 4, 2, 1),
+            ((32, 16, 16, 16), 32, 4, 2, 1), ((32, 32, 8, 8), 64, 4, 2, 1), ((32, 64, 4, 4), 1, 4, 1, 0)]
+    assert not any(takes(*case) for case in tiny)

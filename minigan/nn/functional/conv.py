@@ -8,6 +8,8 @@ The convolution is written three times, each version tested against the one befo
    On small maps with heavy products, `_conv_samples_last.py` instead: the valid windows only,
    the batch innermost (the grid's border is then most of the work). With more outputs than grid
    channels, `_conv_by_samples.py`: the grid's products a few samples at a time, cropped in cache.
+   G's 3x3 convolutions on small maps with many channels: `_conv_winograd.py`, Winograd's
+   F(2x2, 3x3) on the batch-last layout of the small-map path, 2.25x fewer multiply-adds.
 
 This file checks the arguments and wires the grid functions together. ConvTranspose2d's forward is
 Conv2d's input gradient and its backward is Conv2d's forward plus its weight gradient, so both
@@ -15,6 +17,7 @@ layers are built from the same three grid products.
 """
 from . import _conv_by_samples as by_samples
 from . import _conv_samples_last as samples_last
+from . import _conv_winograd as winograd
 from ._conv_grid import (
     grid_backward,
     grid_forward,
@@ -69,6 +72,9 @@ def conv2d_forward(x, weight, bias, stride, padding):
     """
     stride, padding = _check_conv("conv2d_forward", x.shape, weight.shape, stride, padding)
     g = make_grid(x.shape, weight.shape[2:], stride, padding)
+    if winograd.suits(g, weight.shape[0]):  # 3x3 on small maps, many channels: fewer multiply-adds
+        out, transformed = winograd.forward(x, weight, g)  # (N, F, H', W'), a `winograd.Transformed`
+        return _add_bias(out, bias), (g, None, transformed, bias is not None)
     kernels = kernel_to_grid(weight, g)  # (K, F, C*sh*sw)
     if samples_last.suits(g, weight.shape[0]):  # small maps: the valid windows only
         grid = samples_last.input_to_grid(x, g)  # (C*sh*sw, Hs, Ws, N)
@@ -92,6 +98,9 @@ def conv2d_backward(dout, cache, input_grad=True, weight_grad=True):
         dout (N, F, H', W') -> dx (N, C, H, W), dweight (F, C, kH, kW), dbias (F,)
     """
     g, kernels, x_flat, has_bias = cache
+    if isinstance(x_flat, winograd.Transformed):  # the forward took the Winograd path
+        dx, dweight = winograd.backward(dout, x_flat, g, input_grad, weight_grad)
+        return dx, dweight, (dout.sum(axis=(0, 2, 3)) if has_bias and weight_grad else None)
     if x_flat.ndim == 4:  # the forward took the small-map path: x_flat is its grid (Cg, Hs, Ws, N)
         dy = samples_last.output_to_rows(dout, g)  # (F, H'*W'*N)
         dx = samples_last.input_from_grid(samples_last.input_grad(dy, kernels, g), g) if input_grad else None
