@@ -104,6 +104,48 @@ def test_bench_spin_explains_itself():
     assert shown.returncode == 0 and "--exponents" in shown.stdout and "2^exponent" in shown.stdout
 
 
+def _winograd_everywhere(monkeypatch):
+    """Winograd's path for every 3x3 stride-1 convolution with even outputs; returns its forwards' log."""
+    from minigan.nn.functional import _conv_winograd as winograd
+
+    for name, value in [("MIN_CHANNELS", 0), ("MAX_OUT_PIXELS", 10 ** 9), ("MIN_MULTIPLY_ADDS", 0.0)]:
+        monkeypatch.setattr(winograd, name, value)
+    taken, real = [], winograd.forward
+    monkeypatch.setattr(winograd, "forward", lambda *a: taken.append(winograd.ENABLED) or real(*a))
+    return taken
+
+
+def test_bench_winograd_times_the_step_with_and_without_in_every_round(monkeypatch):
+    bench_winograd = importlib.import_module("bench_winograd")
+    from minigan.nn.functional import _conv_winograd as winograd
+    from minigan.train import presets
+
+    real = presets.get_preset
+    small = dict(dim_z=4, width=8, d_width=2, batch_size=4)
+    monkeypatch.setattr(presets, "get_preset", lambda name, **kw: real(name, **{**small, **kw}))
+    taken = _winograd_everywhere(monkeypatch)
+    times = bench_winograd.step_turns("paper", rounds=2, steps=1, settle_s=0.0)
+    assert sorted(times) == [False, True] and all(len(v) == 2 and _positive_times(v) for v in times.values())
+    assert set(taken) == {True}  # the path is taken with the setting on, and never with it off
+    assert winograd.ENABLED  # left as it was
+
+
+def test_bench_winograd_times_the_layers_with_and_without(monkeypatch):
+    bench_winograd = importlib.import_module("bench_winograd")
+    taken = _winograd_everywhere(monkeypatch)
+    times = bench_winograd.layer_turns(rounds=2, batch=2, layers=[(4, 3, 6)], settle_s=0.0)
+    assert list(times) == [(4, 3, 6)] and all(len(v) == 2 and all(_positive_times(t) for t in v)
+                                              for v in times[(4, 3, 6)].values())
+    assert set(taken) == {True}
+
+
+def test_bench_winograd_explains_itself():
+    script = ROOT / "benchmarks" / "bench_winograd.py"
+    shown = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True,
+                           timeout=60)
+    assert shown.returncode == 0 and "--rounds" in shown.stdout and "layers" in shown.stdout
+
+
 def test_the_layer_table_spreads_each_layers_rounds_over_the_run(torch, monkeypatch):
     # Round r of every layer before round r + 1 of any: a burst of load elsewhere lands in a round of
     # many layers (which their medians drop), not in all the rounds of one.

@@ -616,3 +616,17 @@ def test_winograd_serves_g_first_two_blocks_and_nothing_of_tiny():
             ((32, 12, 66, 66), 3, 3, 1, 0), ((32, 3, 64, 64), 8, 4, 2, 1), ((32, 8, 32, 32), 16, 4, 2, 1),
             ((32, 16, 16, 16), 32, 4, 2, 1), ((32, 32, 8, 8), 64, 4, 2, 1), ((32, 64, 4, 4), 1, 4, 1, 0)]
     assert not any(takes(*case) for case in tiny)
+
+
+def test_winograd_can_be_turned_off_from_the_environment():
+    # MINIGAN_WINOGRAD=0: G's first block, which takes the path by default, keeps the small-map one.
+    import os
+    import subprocess
+    import sys
+
+    code = ("from minigan.nn.functional import _conv_winograd as w, _conv_grid as g; "
+            "print(w.suits(g.make_grid((64, 512, 10, 10), (3, 3), (1, 1), (0, 0)), 256))")
+    runs = {value: subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                                  env={**os.environ, "MINIGAN_WINOGRAD": value}).stdout.strip()
+            for value in ("0", "1")}
+    assert runs == {"0": "False", "1": "True"}

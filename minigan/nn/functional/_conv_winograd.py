@@ -30,6 +30,7 @@ the maps small (`suits`). The layout is the batch-last grid of `_conv_samples_la
 blocks of channels on the thread pool. Tested against the naive loops, finite differences and
 torch, and each transform against its adjoint (tests/test_conv.py).
 """
+import os
 from typing import NamedTuple
 
 import numpy as np
@@ -37,17 +38,20 @@ import numpy as np
 from . import _conv_samples_last as samples_last
 from ._blocks import over_samples
 
+# MINIGAN_WINOGRAD=0 keeps every convolution on the other paths (their rounding, as before this one).
+ENABLED = os.environ.get("MINIGAN_WINOGRAD", "1") != "0"
+
 # The kernel transform G (4x3): its rows are the 4 positions of a transformed tile along one axis.
 _G = np.array([[1.0, 0.0, 0.0], [0.5, 0.5, 0.5], [0.5, -0.5, 0.5], [0.0, 0.0, 1.0]])
 
 # Measured (2 threads, float32, batch 64; Intel Xeon AVX-512, in turns with the path the layer takes
 # otherwise), forward / backward ms, before -> here: G's Conv2d(512, 256, 3) on 8x8 outputs
 # (small-map path) 137 -> 104 / 278 -> 158, its Conv2d(256, 128, 3) on 16x16 (grid) 168 -> 132 /
-# 309 -> 191; a `paper` step 0.90x its time without (9 rounds, each faster). On 32x32 outputs with
+# 309 -> 191; a `paper` step 0.90x its time without (8 rounds, each faster). On 32x32 outputs with
 # 128 channels (G's third block, the layer table's reference Conv2d) 195 -> 197 / 337 -> 282, and
 # the step no faster for it than with the first two alone, for 96 MB more memory: not taken.
-MIN_CHANNELS = 256
-MAX_OUT_PIXELS = 16 * 16  # per sample
+MIN_CHANNELS = 256  # input channels
+MAX_OUT_PIXELS = 16 * 16  # output pixels a sample
 MIN_MULTIPLY_ADDS = 5e8  # as the small-map path's: no convolution of the tiny preset comes near it
 # Blocks of channels for the transforms: 1 MB blocks measured 0.5-0.8x the time of 64-256 KB ones
 # (fewer numpy calls on small arrays), and 2-8 MB ones up to 2x slower (out of cache).
@@ -62,7 +66,7 @@ def suits(g, out_channels):
     N, C, _, _ = g.x_shape
     (Ho, Wo) = g.out_hw
     work = 9.0 * C * out_channels * N * Ho * Wo
-    return (g.kernel == (3, 3) and g.stride == (1, 1) and Ho % 2 == 0 and Wo % 2 == 0
+    return (ENABLED and g.kernel == (3, 3) and g.stride == (1, 1) and Ho % 2 == 0 and Wo % 2 == 0
             and C >= MIN_CHANNELS and Ho * Wo <= MAX_OUT_PIXELS and work >= MIN_MULTIPLY_ADDS)
 
 
