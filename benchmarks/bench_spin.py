@@ -17,9 +17,8 @@ from bench_layers import SETTLE_S  # the pause the other benchmarks take between
 from bench_train import _codec, preset_classes  # the benchmarks' codec: a kinematic output decodes with it
 
 
-def rounds_of_turns(preset, rounds, steps, exponents, settle_s=SETTLE_S):
-    """{exponent: [median ms of its `steps` steps, one per round]}, the exponents taking turns."""
-    from minigan.train.blas_threads import set_blas_spin, training_spin
+def warm_trainer(preset):
+    """(trainer, x, y): the preset's `GANTrainer` and a batch at its size, after one warm-up step."""
     from minigan.train.loop import GANTrainer, reuse_large_buffers
     from minigan.train.presets import get_preset
 
@@ -31,6 +30,14 @@ def rounds_of_turns(preset, rounds, steps, exponents, settle_s=SETTLE_S):
     x = rng.uniform(-1, 1, (config.batch_size, 3, 64, 64)).astype(np.float32)
     y = rng.integers(0, num_classes, config.batch_size)
     trainer.step(x, y)  # warms up the allocator and the thread pools
+    return trainer, x, y
+
+
+def rounds_of_turns(preset, rounds, steps, exponents, settle_s=SETTLE_S):
+    """{exponent: [median ms of its `steps` steps, one per round]}, the exponents taking turns."""
+    from minigan.train.blas_threads import set_blas_spin, training_spin
+
+    trainer, x, y = warm_trainer(preset)
     times = {e: [] for e in exponents}
     for r in range(rounds):
         for e in exponents[r % len(exponents):] + exponents[:r % len(exponents)]:

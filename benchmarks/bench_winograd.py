@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 from bench_layers import SETTLE_S  # the pause the other benchmarks take between turns
-from bench_train import _codec, preset_classes  # the benchmarks' codec: a kinematic output decodes with it
+from bench_spin import warm_trainer
 
 SETTINGS = (True, False)  # Winograd's path on, then off
 
@@ -38,18 +38,9 @@ def _turns(rounds, work, settle_s):
 def step_turns(preset, rounds, steps, settle_s=SETTLE_S):
     """{setting: [median ms of `steps` training steps, one per round]}."""
     from minigan.train.blas_threads import set_blas_spin, training_spin
-    from minigan.train.loop import GANTrainer, reuse_large_buffers
-    from minigan.train.presets import get_preset
 
-    reuse_large_buffers()  # as `minigan train` does
-    set_blas_spin(training_spin(preset))
-    config = get_preset(preset)
-    num_classes = preset_classes(preset)
-    trainer = GANTrainer(config, num_classes, codec=_codec(num_classes))
-    rng = np.random.default_rng(0)
-    x = rng.uniform(-1, 1, (config.batch_size, 3, 64, 64)).astype(np.float32)
-    y = rng.integers(0, num_classes, config.batch_size)
-    trainer.step(x, y)  # warms up the allocator and the thread pools
+    set_blas_spin(training_spin(preset))  # as `minigan train` does
+    trainer, x, y = warm_trainer(preset)
 
     def work():
         step_ms = []

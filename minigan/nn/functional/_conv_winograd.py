@@ -93,23 +93,24 @@ def _bt_adjoint(v, even, odd, axis):
     and 2t + 1 (`odd`), T + 1 each. Tile t's rows r = 0..3 are grid rows 2t + r, so its rows 2 and 3
     land on rows 0 and 1 of tile t + 1:
 
-        even[t] = v0[t] + (v1 + v2 - v0)[t - 1],   odd[t] = (v1 - v2 + v3)[t] - v3[t - 1].
+        even[t] = v0[t] + (v1 + v2 - v0)[t - 1],   odd[t] = (v1 - v2 + v3)[t] - v3[t - 1],
+
+    a term whose tile is outside 0..T-1 being zero.
     """
     T = v[0].shape[axis]
-    head, tail, first, last = slice(0, T - 1), slice(1, T), slice(0, 1), slice(T - 1, T)
 
-    def at(a, rows):
-        return _along(a, axis, rows)
+    def at(a, start, stop):  # rows start..stop-1 of `a` on `axis`
+        return _along(a, axis, slice(start, stop))
 
-    carried = np.add(v[1], v[2])  # (v1 + v2 - v0): row 2 of each tile
+    carried = np.add(v[1], v[2])  # v1 + v2 - v0: row 2 of each tile, onto row 0 of the next
     carried -= v[0]
-    at(even, first)[...] = at(v[0], first)
-    np.add(at(v[0], tail), at(carried, head), out=at(even, tail))
-    _along(even, axis, slice(T, T + 1))[...] = at(carried, last)
-    np.subtract(v[1], v[2], out=at(odd, slice(0, T)))  # (v1 - v2 + v3): row 1 of each tile
-    at(odd, slice(0, T))[...] += v[3]
-    at(odd, tail)[...] -= at(v[3], head)  # -v3: row 3, onto row 1 of the next tile
-    np.negative(at(v[3], last), out=_along(odd, axis, slice(T, T + 1)))
+    at(even, 0, 1)[...] = at(v[0], 0, 1)
+    np.add(at(v[0], 1, T), at(carried, 0, T - 1), out=at(even, 1, T))
+    at(even, T, T + 1)[...] = at(carried, T - 1, T)
+    np.subtract(v[1], v[2], out=at(odd, 0, T))  # v1 - v2 + v3: row 1 of each tile
+    at(odd, 0, T)[...] += v[3]
+    at(odd, 1, T)[...] -= at(v[3], 0, T - 1)  # -v3: row 3 of each tile, onto row 1 of the next
+    np.negative(at(v[3], T - 1, T), out=at(odd, T, T + 1))
 
 
 def _at(m, out):
