@@ -339,6 +339,22 @@ CONV_ONLY = [(Conv2d, c) for c in CONV_CASES] + [
 CONV_ONLY_IDS = [f"{c[0]}-o{c[1]}-k{c[2]}-s{c[3]}-p{c[4]}-b{int(c[5])}" for _, c in CONV_ONLY]
 
 
+# The tiny preset's convolutions at its batch (G of width 96, D of width 8): (x shape, out
+# channels, kernel, stride, padding). The paths for the paper's shapes leave every one of them where
+# it was, so the tiny preset's runs (the results tables, the shipped generator) keep their bits.
+TINY_CONVS = [
+    ((32, 96, 10, 10), 48, 3, 1, 0), ((32, 48, 18, 18), 24, 3, 1, 0), ((32, 24, 34, 34), 12, 3, 1, 0),
+    ((32, 12, 66, 66), 3, 3, 1, 0), ((32, 3, 64, 64), 8, 4, 2, 1), ((32, 8, 32, 32), 16, 4, 2, 1),
+    ((32, 16, 16, 16), 32, 4, 2, 1), ((32, 32, 8, 8), 64, 4, 2, 1), ((32, 64, 4, 4), 1, 4, 1, 0),
+]
+
+
+def _takes(path, x_shape, out_channels, kernel, stride, padding):
+    """Whether a square-kernel Conv2d of these arguments takes `path` (a module with `suits`)."""
+    grid = conv_grid.make_grid(x_shape, (kernel, kernel), (stride,) * 2, (padding,) * 2)
+    return path.suits(grid, out_channels)
+
+
 def _count_calls(monkeypatch, module, *names):
     """Wrap module.<name> for each name so that every call appends to the returned list."""
     taken = []
@@ -400,20 +416,14 @@ def test_small_maps_serve_the_paper_model_and_nothing_of_tiny():
     # Where it pays (measured, the bounds' comment): G's first block and D's last, on 8x8 and 4x4
     # maps at batch 64. The tiny preset's convolutions stay on the grid, so its runs (the results
     # tables, the shipped generator) train to the bits they were measured with.
-    from minigan.nn.functional._conv_grid import make_grid
-
-    def takes(x_shape, out_channels, kernel, stride, padding):
-        return samples_last.suits(make_grid(x_shape, (kernel, kernel), (stride,) * 2, (padding,) * 2),
-                                  out_channels)
+    def takes(*case):
+        return _takes(samples_last, *case)
 
     assert takes((64, 512, 10, 10), 256, 3, 1, 0) and takes((64, 256, 8, 8), 512, 4, 2, 1)
     assert not takes((64, 256, 18, 18), 128, 3, 1, 0)  # G's second block: border 1.27x, slower here
     assert not takes((64, 128, 16, 16), 256, 4, 2, 1)  # D's 8x8 block: the same
     assert not takes((64, 160, 1, 1), 8192, 1, 1, 0)  # G's projection: no border at all
-    tiny = [((32, 96, 10, 10), 48, 3, 1, 0), ((32, 48, 18, 18), 24, 3, 1, 0), ((32, 24, 34, 34), 12, 3, 1, 0),
-            ((32, 12, 66, 66), 3, 3, 1, 0), ((32, 3, 64, 64), 8, 4, 2, 1), ((32, 8, 32, 32), 16, 4, 2, 1),
-            ((32, 16, 16, 16), 32, 4, 2, 1), ((32, 32, 8, 8), 64, 4, 2, 1), ((32, 64, 4, 4), 1, 4, 1, 0)]
-    assert not any(takes(*case) for case in tiny)
+    assert not any(takes(*case) for case in TINY_CONVS)
 
 
 # -- more outputs than grid channels, a few samples at a time (`_conv_by_samples.py`) -----------
@@ -461,19 +471,13 @@ def test_by_samples_serve_d_first_layer_and_the_baseline_nothing_of_tiny():
     # and the input gradient of the baseline's last ConvTranspose2d(64, 3, 4, 2, 1), the same
     # convolution. The tiny preset's convolutions stay on the grid: its runs (the results tables,
     # the shipped generator) train to the bits they were measured with.
-    from minigan.nn.functional._conv_grid import make_grid
-
-    def takes(x_shape, out_channels, kernel, stride, padding):
-        return by_samples.suits(make_grid(x_shape, (kernel, kernel), (stride,) * 2, (padding,) * 2),
-                                out_channels)
+    def takes(*case):
+        return _takes(by_samples, *case)
 
     assert takes((64, 3, 64, 64), 64, 4, 2, 1)
     assert not takes((64, 64, 32, 32), 128, 4, 2, 1)  # D's second layer: 256 grid channels
     assert not takes((64, 160, 1, 1), 8192, 1, 1, 0)  # G's projection: a 1x1 convolution, no crop
-    tiny = [((32, 96, 10, 10), 48, 3, 1, 0), ((32, 48, 18, 18), 24, 3, 1, 0), ((32, 24, 34, 34), 12, 3, 1, 0),
-            ((32, 12, 66, 66), 3, 3, 1, 0), ((32, 3, 64, 64), 8, 4, 2, 1), ((32, 8, 32, 32), 16, 4, 2, 1),
-            ((32, 16, 16, 16), 32, 4, 2, 1), ((32, 32, 8, 8), 64, 4, 2, 1), ((32, 64, 4, 4), 1, 4, 1, 0)]
-    assert not any(takes(*case) for case in tiny)
+    assert not any(takes(*case) for case in TINY_CONVS)
 
 
 @pytest.mark.parametrize("cls, case", ALL_CASES, ids=IDS)
@@ -602,9 +606,8 @@ def test_winograd_serves_g_first_two_blocks_and_nothing_of_tiny():
     # Where it pays (measured, the bounds' comment): G's Conv2d(512, 256, 3) on 8x8 outputs and
     # Conv2d(256, 128, 3) on 16x16, at batch 64. The tiny preset's convolutions keep their paths,
     # so its runs (the results tables, the shipped generator) train to the bits they were measured with.
-    def takes(x_shape, out_channels, kernel, stride, padding):
-        return winograd.suits(conv_grid.make_grid(x_shape, (kernel, kernel), (stride,) * 2, (padding,) * 2),
-                              out_channels)
+    def takes(*case):
+        return _takes(winograd, *case)
 
     assert takes((64, 512, 10, 10), 256, 3, 1, 0) and takes((64, 256, 18, 18), 128, 3, 1, 0)
     assert not takes((64, 128, 34, 34), 64, 3, 1, 0)  # G's third block: 32x32 outputs, no faster
@@ -612,10 +615,7 @@ def test_winograd_serves_g_first_two_blocks_and_nothing_of_tiny():
     assert not takes((64, 64, 66, 66), 3, 3, 1, 0)  # G's last
     assert not takes((64, 256, 8, 8), 512, 4, 2, 1)  # a 4x4 kernel, stride 2: D's
     assert not takes((64, 256, 19, 19), 128, 3, 1, 0)  # odd outputs
-    tiny = [((32, 96, 10, 10), 48, 3, 1, 0), ((32, 48, 18, 18), 24, 3, 1, 0), ((32, 24, 34, 34), 12, 3, 1, 0),
-            ((32, 12, 66, 66), 3, 3, 1, 0), ((32, 3, 64, 64), 8, 4, 2, 1), ((32, 8, 32, 32), 16, 4, 2, 1),
-            ((32, 16, 16, 16), 32, 4, 2, 1), ((32, 32, 8, 8), 64, 4, 2, 1), ((32, 64, 4, 4), 1, 4, 1, 0)]
-    assert not any(takes(*case) for case in tiny)
+    assert not any(takes(*case) for case in TINY_CONVS)
 
 
 def test_winograd_can_be_turned_off_from_the_environment():

@@ -172,7 +172,7 @@ def input_transform_adjoint(dV, g):
     N = g.x_shape[0]
     Th, Tw = _tile_counts(g)
     C = dV.shape[1]
-    Hp, Wp = 2 * Th + 2, 2 * Tw + 2
+    Hp, Wp = g.phase_hw  # 2*Th + 2, 2*Tw + 2
     dV = dV.reshape(4, 4, C, Th, Tw, N)
     dgrid = _empty((C, Hp, Wp, N), dtype=dV.dtype)
 
