@@ -4,8 +4,9 @@
     python benchmarks/run.py --quick    # fewer repeats
     python benchmarks/run.py --before-code OLD   # also profile a checkout OLD of older code, in turns
 
-It writes the layer table, the training steps, a per-layer profile of one `paper` step, the cost
-curves (table and `benchmarks/cost_curves.png`) and the machine's state while it ran.
+It writes the layer table, batch norm's backward counted in passes over the batch, the training
+steps, a per-layer profile of one `paper` step, the cost curves (table and
+`benchmarks/cost_curves.png`) and the machine's state while it ran.
 
 minigan and torch CPU are timed in the same process, same thread count, float32. The machines
 are shared and noisy: the numbers are medians and the ratios matter more than the milliseconds.
@@ -71,6 +72,30 @@ def layer_section(torch, repeats):
         "",
         f"Peak extra resident memory of one forward + backward of `{label}` on {'x'.join(map(str, shape))}: "
         f"minigan {ours_mb:.0f} MB, torch {torch_mb:.0f} MB (each in a fresh process).",
+    ]
+    return "\n".join(text)
+
+
+def bn_section(torch, repeats):
+    import bench_bn_passes
+
+    table = [[label, "x".join(map(str, shape)), f"{rows['minigan'][0]:.2f}", f"{rows['torch'][0]:.2f}",
+              f"{r:.2f}x", f"{rows['one pass'][0]:.2f}", f"{rows['minigan'][1]:.1f}",
+              f"{rows['torch'][1]:.1f}"]
+             for label, shape, rows, r in bench_bn_passes.run(torch, repeats)]
+    text = [
+        "## Batch norm's backward in passes over the batch",
+        "",
+        "By `benchmarks/bench_bn_passes.py` (`--shape N,C,H,W` for one of them): each backward in turns",
+        "with one pass over the batch (dout times a per-channel row into a second batch, in the",
+        "backward's blocks on its thread pool), and its time in such passes. torch's kernel makes two",
+        "loops over the batch, the sums and then dx, with all its arithmetic on a value in a register;",
+        "numpy rounds and stores every operation, so minigan's backward is seven operations on each",
+        "block (the centring subtraction, two per-channel sums, four updates of dx), each a pass over",
+        "the block in cache. Within 2.0x of torch is at most twice torch's passes.",
+        "",
+        markdown_table(["layer", "input", "minigan bwd ms", "torch bwd ms", "ratio", "one pass ms",
+                        "minigan passes", "torch passes"], table),
     ]
     return "\n".join(text)
 
@@ -214,7 +239,8 @@ def main(argv=None):
     parser.add_argument("--before-code", metavar="DIR",
                         help="a checkout of older code to profile beside this one "
                              f"(e.g. commit {BEFORE_COMMIT}, main before the speed work)")
-    parser.add_argument("--skip", nargs="*", default=[], choices=["layers", "steps", "profile", "curves"],
+    parser.add_argument("--skip", nargs="*", default=[],
+                        choices=["layers", "bn", "steps", "profile", "curves"],
                         help="sections to leave out")
     args = parser.parse_args(argv)
     import torch
@@ -226,6 +252,9 @@ def main(argv=None):
     if "layers" not in args.skip:
         print("layers:")
         sections.append(layer_section(torch, repeats))
+    if "bn" not in args.skip:
+        print("batch norm's backward in passes:")
+        sections.append(bn_section(torch, repeats))
     if "steps" not in args.skip:
         print("training steps:")
         sections.append(train_section(torch, repeats))

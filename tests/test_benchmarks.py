@@ -167,3 +167,50 @@ def test_the_extra_step_row_is_openblas_own_spin():
     from minigan.train.blas_threads import OPENBLAS_EXPONENT
 
     assert bench_train.THREAD_TIMEOUT == OPENBLAS_EXPONENT
+
+
+def test_bench_bn_passes_times_both_backwards_and_one_pass_in_every_round(torch):
+    bench_bn_passes = importlib.import_module("bench_bn_passes")
+    times = bench_bn_passes.turns(torch, (4, 3, 8, 8), rounds=3, calls=1, settle_s=0.0, warm_s=0.0)
+    assert sorted(times) == ["minigan", "one pass", "torch"]
+    assert all(len(v) == 3 and _positive_times(v) for v in times.values())
+    rows, ratio = bench_bn_passes.summary(times)
+    assert rows["one pass"][1] == 1.0  # the unit
+    assert ratio == pytest.approx(rows["minigan"][0] / rows["torch"][0])
+
+
+def test_bench_bn_passes_times_the_same_gradients_on_both_sides(torch):
+    # Both timed calls compute batch norm's three gradients of the same input and upstream gradient.
+    bench_bn_passes = importlib.import_module("bench_bn_passes")
+    calls = bench_bn_passes.sides(torch, (4, 3, 8, 8))
+    ours, theirs = calls["minigan"](), calls["torch"]()
+    for a, b in zip(ours, theirs):
+        assert a.shape == tuple(b.shape)
+        assert abs(a - b.numpy()).max() <= 1e-5 * max(1.0, abs(a).max())
+
+
+def test_bench_bn_passes_explains_itself_and_refuses_a_bad_shape():
+    script = ROOT / "benchmarks" / "bench_bn_passes.py"
+    shown = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True,
+                           timeout=60)
+    assert shown.returncode == 0 and "--shape" in shown.stdout and "--rounds" in shown.stdout
+    for bad in ("8,16", "8,16,x,8", "0,16,8,8"):
+        refused = subprocess.run([sys.executable, str(script), "--shape", bad], capture_output=True,
+                                 text=True, timeout=60)
+        assert refused.returncode == 2 and "four positive sizes" in refused.stderr, bad
+
+
+def test_the_batch_norm_section_has_a_row_for_each_batch_norm_of_the_layer_table(torch, monkeypatch):
+    bench_bn_passes = importlib.import_module("bench_bn_passes")
+    run_script = importlib.import_module("run")
+    labels = [label for label, _ in bench_bn_passes.layer_cases()]
+    assert labels == [c[0] for c in bench_layers.CASES if c[1] == "BatchNorm2d"] and len(labels) == 5
+    monkeypatch.setattr(bench_bn_passes, "layer_cases", lambda: [(label, (2, 3, 4, 4)) for label in labels])
+    real_turns = bench_bn_passes.turns
+    monkeypatch.setattr(bench_bn_passes, "turns",
+                        lambda torch, shape, rounds, calls, settle_s, warm_s:
+                        real_turns(torch, shape, rounds, 1, 0.0, 0.0))
+    text = run_script.bn_section(torch, repeats=2)
+    rows = [line for line in text.splitlines() if line.startswith("| ") and "2x3x4x4" in line]
+    assert [row.split(" | ")[0].lstrip("| ") for row in rows] == labels
+    assert all(len(row.strip("|").split("|")) == 8 for row in rows)
