@@ -5,19 +5,20 @@
 
 One process, in turns (each side after a 0.3 s pause, as the layer table): minigan's batch norm
 backward in training mode, torch's, and one pass over the batch (dout times a per-channel row into
-a second batch, in the backward's blocks on its thread pool: what the backward does in evaluation
-mode). The backwards' times are then also given in passes. torch's kernel makes two loops over the
-batch, the sums and then dx, each doing all its arithmetic on a value while it is in a register;
-numpy rounds and stores every operation it is asked for, so minigan's backward is seven operations
-on each block of the batch (the centring subtraction and two per-channel sums, then the four
-updates of dx = scale * (dout - mean(dout) - xc * slope)), each a pass over the block in cache.
-A backward within 2.0x of torch's may take twice torch's passes.
+a second batch, in the backward's blocks on its thread pool: the whole of dx in evaluation mode).
+The backwards' times are then also given in passes. torch's kernel makes two loops over the batch,
+the sums and then dx, each doing all its arithmetic on a value while it is in a register; numpy
+rounds and stores every operation it is asked for, so minigan's backward is seven operations on
+each block of the batch (the centring subtraction and two per-channel sums, then the four updates
+of dx = scale * (dout - mean(dout) - xc * slope)), each a pass over the block in cache. A backward
+within 2.0x of torch's may take twice torch's passes.
 """
 import argparse
 import time
 
 import numpy as np
 from bench_layers import SETTLE_S, WARM_S  # the pause between turns, the untimed calls after it
+from common import THREADS, median_ms
 
 
 def _median_call_ms(fn, calls, warm_s=WARM_S):
@@ -26,12 +27,7 @@ def _median_call_ms(fn, calls, warm_s=WARM_S):
     fn()
     while time.perf_counter() < t_end:
         fn()
-    times = []
-    for _ in range(calls):
-        t0 = time.perf_counter()
-        fn()
-        times.append((time.perf_counter() - t0) * 1e3)
-    return float(np.median(times))
+    return median_ms(fn, repeats=calls, warmup=0)
 
 
 def sides(torch, shape, seed=0):
@@ -58,7 +54,7 @@ def sides(torch, shape, seed=0):
     dout2, out2 = dout.reshape(N, -1), np.empty_like(dout).reshape(N, -1)  # (N, C*H*W)
     row = np.repeat(weight, H * W)  # (C*H*W,) a per-channel row, as the backward's
 
-    def one_pass():  # dx = dout * scale, the backward's last kind of pass (and all of it in eval mode)
+    def one_pass():  # dx = dout * scale: the backward's last kind of pass, all of dx in eval mode
         def block(i0, i1):
             np.multiply(dout2[i0:i1], row, out=out2[i0:i1])
         over_samples(block, dout)
@@ -122,7 +118,6 @@ def main(argv=None):
         parser.error(f"--shape takes four positive sizes N,C,H,W, got {args.shape!r}")
 
     import torch
-    from common import THREADS
 
     torch.set_num_threads(THREADS)  # the threads of the layer table
     rows, ratio = summary(turns(torch, shape, args.rounds, args.calls))
