@@ -75,7 +75,7 @@ def turns(torch, shape, rounds, calls=5, settle_s=SETTLE_S, warm_s=WARM_S):
     names = list(calls_of)
     times = {name: [] for name in names}
     for r in range(rounds):
-        for name in names[r % 3:] + names[:r % 3]:
+        for name in names[r % len(names):] + names[:r % len(names)]:
             time.sleep(settle_s)
             times[name].append(_median_call_ms(calls_of[name], calls, warm_s))
     return times
